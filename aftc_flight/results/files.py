@@ -8,6 +8,9 @@ Layout of a run directory::
                                   two runs of the same scenario and seed)
     timeseries_<controller>.csv   time_s then one column per signal, unit in the column name
     *.png                         plots (see :mod:`aftc_flight.results.plots`)
+
+``schema/results.schema.json`` (JSON Schema 2020-12) describes ``results.json``; tests validate the files
+the CLI writes for every plant against it.
 """
 
 from __future__ import annotations
