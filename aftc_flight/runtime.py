@@ -94,6 +94,14 @@ class Sink(Protocol):
     attached sink lacks ``step_row`` (once per step, shared by those sinks). The runner reuses and
     overwrites the same ``row`` object every step: a sink that keeps values past the call copies them.
     ``step(t_s, values)`` stays mandatory (other runners and replays call only it).
+
+    Optionally a sink also implements ``step_block(t_s, rows)``: ``t_s`` a 1-D float array of k
+    consecutive step times, ``rows`` a (k, n_signals) float array in ``RunMeta.signal_names`` order.
+    A runner that supports it (the compiled yf22 loop) may deliver steps in blocks instead of one by
+    one, when every attached sink has ``step_block``: each step exactly once, in time order, a block at
+    least every 0.1 s of simulated time and one at the end; the events whose time falls inside a
+    block are delivered (``event``) right after it. The arrays may be views of the runner's buffers,
+    valid only during the call: copy what you keep.
     """
 
     def start(self, meta: RunMeta) -> None: ...
@@ -151,6 +159,16 @@ class Recorder:
         self._t[self.n] = t_s
         self._data[self.n] = row
         self.n += 1
+
+    def append_block(self, t_s: np.ndarray, rows: np.ndarray) -> None:
+        """Append k consecutive steps: ``t_s`` (k,), ``rows`` (k, n_signals) in ``signal_names`` order."""
+        k = len(t_s)
+        while self.n + k > self._t.shape[0]:
+            self._t = np.concatenate([self._t, np.empty_like(self._t)])
+            self._data = np.concatenate([self._data, np.empty_like(self._data)])
+        self._t[self.n:self.n + k] = t_s
+        self._data[self.n:self.n + k] = rows
+        self.n += k
 
     def append(self, t_s: float, values: Mapping[str, float]) -> None:
         """Append one step given as a mapping (slower; missing names are NaN)."""

@@ -47,6 +47,16 @@ class SalvageSink:
         else:
             rec.append_row(t_s, [float(values.get(n, math.nan)) for n in names])
 
+    def step_row(self, t_s: float, row) -> None:
+        """Append one step given as a row in ``meta.signal_names`` order (the runner reuses ``row``)."""
+        if self.recorder is not None:
+            self.recorder.append_row(t_s, list(row))
+
+    def step_block(self, t_s, rows) -> None:
+        """Append consecutive steps (``rows``: (k, n_signals) in ``meta.signal_names`` order)."""
+        if self.recorder is not None:
+            self.recorder.append_block(t_s, rows)
+
     def event(self, event: Event) -> None:
         """Keep the event."""
         self.events.append(event)

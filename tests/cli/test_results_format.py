@@ -137,6 +137,41 @@ def test_salvage_sink_keeps_what_it_saw_in_name_order_with_nan_for_missing():
     assert r.signals["b"][:2].tolist() == [2.0, 4.0] and math.isnan(r.signals["b"][2])
 
 
+def test_salvage_sink_rows_and_blocks_equal_the_mapping_form():
+    from aftc_flight.results import SalvageSink
+    from aftc_flight.runtime import RunMeta
+
+    meta = RunMeta(scenario_name="s", plant="yf22", controller="ndi", dt_s=0.1, duration_s=0.3,
+                   signal_names=("a", "b"))
+    by_map, by_row, by_block = SalvageSink(), SalvageSink(), SalvageSink()
+    for s in (by_map, by_row, by_block):
+        s.start(meta)
+    rows = np.array([[1.0, 2.0], [3.0, 4.0], [5.0, 6.0], [7.0, 8.0]])
+    t = np.array([0.0, 0.1, 0.2, 0.3])
+    row = [0.0, 0.0]
+    for k in range(4):
+        by_map.step(float(t[k]), {"a": rows[k, 0], "b": rows[k, 1]})
+        row[:] = rows[k]  # the runner reuses its row object: the sink must copy
+        by_row.step_row(float(t[k]), row)
+    by_block.step_block(t[:3], rows[:3])
+    by_block.step_block(t[3:], rows[3:])
+    rows[:] = -1.0  # blocks are views of the runner's buffer: overwritten after the call
+    ref = by_map.salvage(scenario_name="s", plant="yf22", controller="ndi")
+    for s in (by_row, by_block):
+        r = s.salvage(scenario_name="s", plant="yf22", controller="ndi")
+        assert r.time_s.tolist() == ref.time_s.tolist() == [0.0, 0.1, 0.2, 0.3]
+        assert r.signals["a"].tolist() == [1.0, 3.0, 5.0, 7.0] and r.signals["b"].tolist() == [2.0, 4.0, 6.0, 8.0]
+
+
+def test_recorder_append_block_grows_past_its_capacity():
+    from aftc_flight.runtime import Recorder
+
+    rec = Recorder(("x",), 2)
+    rec.append_block(np.arange(5.0), np.arange(5.0)[:, None] * 2)
+    rec.append_row(5.0, [10.0])
+    assert rec.time_s.tolist() == [0, 1, 2, 3, 4, 5] and rec.signals()["x"].tolist() == [0, 2, 4, 6, 8, 10]
+
+
 def test_salvage_sink_copy_equals_the_runner_result():
     from aftc_flight.results import SalvageSink
     from aftc_flight.scenario import load_scenario
