@@ -131,6 +131,9 @@ class RunResult:
     #: JSON-ready metrics: {"tracking_rmse": {"beta_deg": .., ...}, "detections": [...],
     #: "false_alarms": {"count": .., "per_hour": ..}, ...}
     metrics: dict[str, Any]
+    #: which implementation flew the run: "python" (the reference) or "compiled" (numba kernels that
+    #: reproduce it to rounding); the CLI records it in results.json ``run_info``
+    engine: str = "python"
 
 
 class Recorder:
