@@ -1,0 +1,616 @@
+r"""Compiled control allocation: the numba twin of :mod:`aftc_flight.controllers.allocation`.
+
+The Python :class:`~aftc_flight.controllers.allocation.Allocator` is the reference; every function
+here performs the same steps (ganged inversion of seed eq. (4.23) with channel-limit redistribution,
+``to_surfaces`` clipping, the re-ganged inversion with failed surfaces as known offsets, the
+axis-prioritised bounded least squares :func:`priority_wls`, frozen commands of declared surfaces).
+3×3 inverses are the same adjugate formula; pseudo-inverses and least squares go through LAPACK
+(numba's ``np.linalg``), as numpy's do, so results agree to rounding.
+
+Parameters ``PA`` (flat float64, ``N_PALLOC``):
+
+============  =====  ============================================================
+``PA_T``      0      ganging T (6×3, row-major): channel (δa, δe, δr) → surfaces
+``PA_LO``     18     surface lower limits u_min (rad, 6)
+``PA_HI``     24     surface upper limits u_max (rad, 6)
+``PA_CHLIM``  30     channel limits (rad, 3): tightest surface limit per channel
+``PA_WINV``   33     inverse surface weights of the per-surface mode (6)
+``PA_AXW``    39     axis weights roll, pitch, yaw of :func:`priority_wls` (3)
+``PA_REG``    42     λ of :func:`priority_wls`
+============  =====  ============================================================
+
+State ``SA`` (flat float64, ``N_SALLOC``), what ``Allocator.declare_failed`` / ``reset`` change:
+
+===============  =====  =====================================================================
+``SA_FAILED``    0      1.0 if surface j is declared failed (6)
+``SA_HASPOS``    6      1.0 if it is accounted at a given position, 0.0 = at its measured one (6)
+``SA_FPOS``      12     that position (rad, 6)
+``SA_HOLD``      18     1.0 if its command is frozen (6)
+``SA_HCMD``      24     the frozen command (rad, 6)
+===============  =====  =====================================================================
+
+Non-finite matrices: where numpy's SVD would raise ``LinAlgError`` (a NaN effectiveness matrix,
+i.e. a NaN dynamic pressure) these kernels return NaN surface commands instead (the loop reports a
+non-finite controller output).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba
+import numpy as np
+
+from .layout import N_SURF
+
+PA_T = 0
+PA_LO = 18
+PA_HI = 24
+PA_CHLIM = 30
+PA_WINV = 33
+PA_AXW = 39
+PA_REG = 42
+N_PALLOC = 43
+
+SA_FAILED = 0
+SA_HASPOS = 6
+SA_FPOS = 12
+SA_HOLD = 18
+SA_HCMD = 24
+N_SALLOC = 30
+
+_LIM_TOL = 1e-12   # tolerance on a limit violation, as in allocation.py
+_PINV_RCOND = 1e-9  # rcond of weighted_pinv
+
+
+def pack_alloc(allocator) -> tuple[np.ndarray, np.ndarray]:
+    """``(PA, SA)`` of a Python :class:`~aftc_flight.controllers.allocation.Allocator` in its current state."""
+    cfg = allocator.config
+    n = len(cfg.surfaces)
+    if n != N_SURF:
+        raise ValueError(f"compiled allocator needs {N_SURF} surfaces, got {n}")
+    pa = np.zeros(N_PALLOC)
+    pa[PA_T:PA_T + 18] = np.asarray(allocator.ganging, dtype=float).ravel()
+    pa[PA_LO:PA_LO + 6] = np.asarray(cfg.u_min_rad, dtype=float)
+    pa[PA_HI:PA_HI + 6] = np.asarray(cfg.u_max_rad, dtype=float)
+    pa[PA_CHLIM:PA_CHLIM + 3] = np.asarray(allocator._ch_lim, dtype=float)
+    pa[PA_WINV:PA_WINV + 6] = np.asarray(cfg.w_inv, dtype=float)
+    pa[PA_AXW:PA_AXW + 3] = np.asarray(cfg.axis_weights, dtype=float)
+    pa[PA_REG] = float(cfg.reg_rad2)
+    sa = np.zeros(N_SALLOC)
+    for i, pos in allocator._failed.items():
+        sa[SA_FAILED + i] = 1.0
+        if pos is not None:
+            sa[SA_HASPOS + i] = 1.0
+            sa[SA_FPOS + i] = float(pos)
+    for i, c in allocator._hold_cmd.items():
+        sa[SA_HOLD + i] = 1.0
+        sa[SA_HCMD + i] = float(c)
+    return pa, sa
+
+
+# ------------------------------------------------------------------ small helpers
+@numba.njit(cache=True)
+def clip_float(y, lo, hi):
+    """``np.minimum(np.maximum(y, lo), hi)`` with numpy's NaN propagation (``filters.clip_float``)."""
+    if y >= lo:
+        m = y
+    elif y < lo:
+        m = lo
+    else:
+        m = math.nan
+    if m <= hi:
+        return m
+    if m > hi:
+        return hi
+    return math.nan
+
+
+@numba.njit(cache=True)
+def inv3(a, out):
+    r"""Inverse of a 3×3 matrix by its adjugate, :math:`A^{-1} = \mathrm{adj}(A)/\det A` (``allocation.inv3``).
+
+    The per-step :math:`g_{in}^{-1}` of seed eqs. (4.20), (4.23). Writes ``out`` (3×3) and returns
+    True; returns False (``out`` untouched) when the determinant is exactly 0, where the Python
+    function raises ``LinAlgError``.
+    """
+    a00 = a[0, 0]
+    a01 = a[0, 1]
+    a02 = a[0, 2]
+    a10 = a[1, 0]
+    a11 = a[1, 1]
+    a12 = a[1, 2]
+    a20 = a[2, 0]
+    a21 = a[2, 1]
+    a22 = a[2, 2]
+    c00 = a11 * a22 - a12 * a21
+    c10 = a12 * a20 - a10 * a22
+    c20 = a10 * a21 - a11 * a20
+    det = a00 * c00 + a01 * c10 + a02 * c20
+    if det == 0.0:
+        return False
+    d = 1.0 / det
+    out[0, 0] = c00 * d
+    out[0, 1] = (a02 * a21 - a01 * a22) * d
+    out[0, 2] = (a01 * a12 - a02 * a11) * d
+    out[1, 0] = c10 * d
+    out[1, 1] = (a00 * a22 - a02 * a20) * d
+    out[1, 2] = (a02 * a10 - a00 * a12) * d
+    out[2, 0] = c20 * d
+    out[2, 1] = (a01 * a20 - a00 * a21) * d
+    out[2, 2] = (a00 * a11 - a01 * a10) * d
+    return True
+
+
+@numba.njit(cache=True)
+def mul3(m, v, out):
+    """3×3 matrix times 3-vector into ``out`` (``allocation.mul3``)."""
+    v0 = v[0]
+    v1 = v[1]
+    v2 = v[2]
+    out[0] = m[0, 0] * v0 + m[0, 1] * v1 + m[0, 2] * v2
+    out[1] = m[1, 0] * v0 + m[1, 1] * v1 + m[1, 2] * v2
+    out[2] = m[2, 0] * v0 + m[2, 1] * v1 + m[2, 2] * v2
+
+
+@numba.njit(cache=True)
+def _matvec(a, x):
+    """a @ x for a 2-D ``a`` and 1-D ``x`` (plain loops, left-to-right sums)."""
+    k, n = a.shape
+    y = np.zeros(k)
+    for i in range(k):
+        s = 0.0
+        for j in range(n):
+            s += a[i, j] * x[j]
+        y[i] = s
+    return y
+
+
+@numba.njit(cache=True)
+def _all_finite2(a):
+    for i in range(a.shape[0]):
+        for j in range(a.shape[1]):
+            if not math.isfinite(a[i, j]):
+                return False
+    return True
+
+
+@numba.njit(cache=True)
+def ganging_of(pa):
+    """The ganging matrix T (6×3) as a new array."""
+    t = np.empty((N_SURF, 3))
+    for i in range(N_SURF):
+        for j in range(3):
+            t[i, j] = pa[PA_T + 3 * i + j]
+    return t
+
+
+@numba.njit(cache=True)
+def ganged_gin(pa, b, out):
+    r""":math:`g_{in} = B T` (3×3), the seed's ganged control matrix of eq. (4.18), into ``out``."""
+    for i in range(3):
+        for j in range(3):
+            s = 0.0
+            for k in range(N_SURF):
+                s += b[i, k] * pa[PA_T + 3 * k + j]
+            out[i, j] = s
+
+
+# ------------------------------------------------------------------ solvers
+@numba.njit(cache=True)
+def weighted_pinv(b, w_inv):
+    r"""Weighted minimum-norm right inverse :math:`W^{-1}B^T(BW^{-1}B^T)^{+}` (``allocation.weighted_pinv``).
+
+    Returns an (n, k) array; NaN-filled when ``b`` is not finite (numpy's SVD raises there).
+    """
+    k, n = b.shape
+    bw = np.empty((k, n))
+    for i in range(k):
+        for j in range(n):
+            bw[i, j] = b[i, j] * w_inv[j]
+    g = np.zeros((k, k))
+    for i in range(k):
+        for j in range(k):
+            s = 0.0
+            for m in range(n):
+                s += bw[i, m] * b[j, m]
+            g[i, j] = s
+    out = np.empty((n, k))
+    if not _all_finite2(g):
+        out[:, :] = math.nan
+        return out
+    gp = np.linalg.pinv(g, _PINV_RCOND)
+    for i in range(n):
+        for j in range(k):
+            s = 0.0
+            for m in range(k):
+                s += bw[m, i] * gp[m, j]
+            out[i, j] = s
+    return out
+
+
+@numba.njit(cache=True)
+def redistributed_pinv(b, nu, u_min, u_max, w_inv, u_pref, u_out):
+    r"""Redistributed weighted pseudo-inverse with position limits (``allocation.redistributed_pinv``).
+
+    Minimises :math:`\|W^{1/2}(u-u_p)\|` s.t. :math:`Bu=\nu` on the free surfaces, clipping and
+    freezing the saturated ones one pass at a time (Virnig & Bodden 1994). ``u_pref``: preferred
+    position (pass zeros for the Python default None). Writes ``u_out`` (n,).
+    """
+    k, n = b.shape
+    u = np.empty(n)
+    for i in range(n):
+        u[i] = clip_float(u_pref[i], u_min[i], u_max[i])
+    free = np.empty(n, dtype=np.bool_)
+    for i in range(n):
+        free[i] = w_inv[i] > 0.0
+    for _ in range(n):
+        nf = 0
+        for i in range(n):
+            if free[i]:
+                nf += 1
+        if nf == 0:
+            break
+        bu = _matvec(b, u)
+        resid = np.empty(k)
+        for i in range(k):
+            resid[i] = nu[i] - bu[i]
+        bf = np.empty((k, nf))
+        wf = np.empty(nf)
+        c = 0
+        for j in range(n):
+            if free[j]:
+                for i in range(k):
+                    bf[i, c] = b[i, j]
+                wf[c] = w_inv[j]
+                c += 1
+        du = _matvec(weighted_pinv(bf, wf), resid)
+        cand = u.copy()
+        c = 0
+        for j in range(n):
+            if free[j]:
+                cand[j] = u[j] + du[c]
+                c += 1
+        anyover = False
+        over = np.empty(n, dtype=np.bool_)
+        for j in range(n):
+            over[j] = (cand[j] > u_max[j] + _LIM_TOL) or (cand[j] < u_min[j] - _LIM_TOL)
+            anyover = anyover or over[j]
+        if not anyover:
+            u = cand
+            break
+        for j in range(n):
+            u[j] = clip_float(cand[j], u_min[j], u_max[j])
+            free[j] = free[j] and not over[j]
+    for j in range(n):
+        u_out[j] = u[j]
+
+
+@numba.njit(cache=True)
+def priority_wls(b, nu, u_min, u_max, w_axis, lam, free_in, u_pref, u_out):
+    r"""Bounded, axis-weighted regularised least squares (``allocation.priority_wls``).
+
+    .. math:: \min_u \|W_\nu (B u - \nu)\|^2 + \lambda \|u - u_p\|^2, \quad u_{min} \le u \le u_{max}
+
+    over the ``free_in`` surfaces (bool array; the others stay at ``u_pref``), with the same
+    clip-and-freeze active set. Writes ``u_out``.
+    """
+    k, n = b.shape
+    u = np.empty(n)
+    for i in range(n):
+        u[i] = clip_float(u_pref[i], u_min[i], u_max[i])
+    free = free_in.copy()
+    sl = math.sqrt(lam)
+    for _ in range(n):
+        nf = 0
+        for i in range(n):
+            if free[i]:
+                nf += 1
+        if nf == 0:
+            break
+        bu = _matvec(b, u)
+        a = np.zeros((k + nf, nf))
+        rhs = np.zeros(k + nf)
+        c = 0
+        for j in range(n):
+            if free[j]:
+                for i in range(k):
+                    a[i, c] = w_axis[i] * b[i, j]
+                a[k + c, c] = sl
+                c += 1
+        for i in range(k):
+            rhs[i] = w_axis[i] * (nu[i] - bu[i])
+        if not (_all_finite2(a) and np.all(np.isfinite(rhs))):
+            for j in range(n):
+                u_out[j] = math.nan
+            return
+        du = np.linalg.lstsq(a, rhs, np.finfo(np.float64).eps * max(k + nf, nf))[0]
+        cand = u.copy()
+        c = 0
+        for j in range(n):
+            if free[j]:
+                cand[j] = u[j] + du[c]
+                c += 1
+        anyover = False
+        over = np.empty(n, dtype=np.bool_)
+        for j in range(n):
+            over[j] = (cand[j] > u_max[j] + _LIM_TOL) or (cand[j] < u_min[j] - _LIM_TOL)
+            anyover = anyover or over[j]
+        if not anyover:
+            for j in range(n):
+                u_out[j] = cand[j]
+            return
+        for j in range(n):
+            u[j] = clip_float(cand[j], u_min[j], u_max[j])
+            free[j] = free[j] and not over[j]
+    for j in range(n):
+        u_out[j] = u[j]
+
+
+# ------------------------------------------------------------------ the Allocator's methods
+@numba.njit(cache=True)
+def ganged_virtual(pa, b, nu, g_inv, inv_ok, v_out):
+    r"""Channel deflections :math:`v = g_{in}^{-1}\nu` of seed eq. (4.23) within the channel limits
+    (``Allocator.ganged_virtual``), redistributed when a channel saturates.
+
+    Parameters
+    ----------
+    pa : ndarray (N_PALLOC,)
+    b : ndarray (3, 6)
+        Per-surface effectiveness.
+    nu : ndarray (3,)
+        Virtual control (rad/s²).
+    g_inv : ndarray (3, 3)
+        :math:`g_{in}^{-1}` already computed this step (read only when ``inv_ok``).
+    inv_ok : bool
+        False: compute it here (the Python ``g_in_inv=None``).
+    v_out : ndarray (3,)
+    """
+    g_in = np.empty((3, 3))
+    gi = np.empty((3, 3))
+    ok = True
+    if inv_ok:
+        gi[:, :] = g_inv
+    else:
+        ganged_gin(pa, b, g_in)
+        ok = inv3(g_in, gi)
+    if ok:
+        mul3(gi, nu, v_out)
+        if (abs(v_out[0]) <= pa[PA_CHLIM] and abs(v_out[1]) <= pa[PA_CHLIM + 1]
+                and abs(v_out[2]) <= pa[PA_CHLIM + 2]):
+            return
+    ganged_gin(pa, b, g_in)
+    lo = np.empty(3)
+    hi = np.empty(3)
+    for j in range(3):
+        hi[j] = pa[PA_CHLIM + j]
+        lo[j] = -hi[j]
+    redistributed_pinv(g_in, nu, lo, hi, np.ones(3), np.zeros(3), v_out)
+
+
+@numba.njit(cache=True)
+def to_surfaces(pa, v, u_out):
+    r"""Surface deflections :math:`\mathrm{clip}(T v)` within the surface limits (``Allocator.to_surfaces``)."""
+    v0 = v[0]
+    v1 = v[1]
+    v2 = v[2]
+    for i in range(N_SURF):
+        o = PA_T + 3 * i
+        u_out[i] = clip_float(pa[o] * v0 + pa[o + 1] * v1 + pa[o + 2] * v2, pa[PA_LO + i], pa[PA_HI + i])
+
+
+@numba.njit(cache=True)
+def alloc_reset(sa):
+    """``Allocator.reset``: no surface failed, no frozen command."""
+    sa[:] = 0.0
+
+
+@numba.njit(cache=True)
+def declare_failed(sa, j, has_position, position_rad, has_command, command_rad):
+    """``Allocator.declare_failed`` on surface index ``j``: drop it from the allocation, accounted at
+    ``position_rad`` (``has_position``) or its measured position; its command frozen at
+    ``command_rad`` when ``has_command`` (an earlier frozen command is kept otherwise)."""
+    sa[SA_FAILED + j] = 1.0
+    if has_position:
+        sa[SA_HASPOS + j] = 1.0
+        sa[SA_FPOS + j] = position_rad
+    else:
+        sa[SA_HASPOS + j] = 0.0
+        sa[SA_FPOS + j] = 0.0
+    if has_command:
+        sa[SA_HOLD + j] = 1.0
+        sa[SA_HCMD + j] = command_rad
+
+
+@numba.njit(cache=True)
+def reconfigured(sa):
+    """True once any surface is declared failed (``Allocator.reconfigured``)."""
+    for j in range(N_SURF):
+        if sa[SA_FAILED + j] != 0.0:
+            return True
+    return False
+
+
+@numba.njit(cache=True)
+def _frozen(sa, u):
+    for j in range(N_SURF):
+        if sa[SA_HOLD + j] != 0.0:
+            u[j] = sa[SA_HCMD + j]
+
+
+@numba.njit(cache=True)
+def _held_position(sa, j, surf_pos_rad):
+    return sa[SA_FPOS + j] if sa[SA_HASPOS + j] != 0.0 else surf_pos_rad[j]
+
+
+@numba.njit(cache=True)
+def _solve3(a, y, x):
+    """Solve a 3×3 system by Gaussian elimination with partial pivoting (LAPACK getrf/getrs order).
+
+    Returns False on an exactly zero pivot (where ``numpy.linalg.solve`` raises)."""
+    m = a.copy()
+    r = y.copy()
+    for c in range(3):
+        p = c
+        best = abs(m[c, c])
+        for i in range(c + 1, 3):
+            if abs(m[i, c]) > best:
+                best = abs(m[i, c])
+                p = i
+        if m[p, c] == 0.0:
+            return False
+        if p != c:
+            for j in range(3):
+                tmp = m[c, j]
+                m[c, j] = m[p, j]
+                m[p, j] = tmp
+            tmp = r[c]
+            r[c] = r[p]
+            r[p] = tmp
+        for i in range(c + 1, 3):
+            f = m[i, c] / m[c, c]
+            for j in range(c + 1, 3):
+                m[i, j] -= f * m[c, j]
+            r[i] -= f * r[c]
+    for i in range(2, -1, -1):
+        s = r[i]
+        for j in range(i + 1, 3):
+            s -= m[i, j] * x[j]
+        x[i] = s / m[i, i]
+    return True
+
+
+@numba.njit(cache=True)
+def reganged(pa, sa, b, nu, surf_pos_rad, off, u_out, ch_out):
+    r"""The seed's ganged inversion (4.23) on the surfaces left (``Allocator._reganged``).
+
+    Failed surfaces are held at their known positions :math:`u_f`; each channel's remaining
+    surfaces take the whole channel deflection (ganging column rescaled), and
+    :math:`v = (B T')^{-1}(\nu - B u_f)`, :math:`u = T'(v + \mathrm{off}) + u_f`. Returns False (→
+    :func:`priority_wls`) when a channel has no surface left, the system is singular or a healthy
+    surface would exceed a limit.
+    """
+    t = ganging_of(pa)
+    uf = np.zeros(N_SURF)
+    for i in range(N_SURF):
+        if sa[SA_FAILED + i] != 0.0:
+            t[i, 0] = 0.0
+            t[i, 1] = 0.0
+            t[i, 2] = 0.0
+            uf[i] = _held_position(sa, i, surf_pos_rad)
+    for j in range(3):
+        kept = 0.0
+        full = 0.0
+        for i in range(N_SURF):
+            kept += abs(t[i, j])
+            full += abs(pa[PA_T + 3 * i + j])
+        if kept == 0.0:
+            return False
+        sc = full / kept
+        for i in range(N_SURF):
+            t[i, j] *= sc
+    bt = np.empty((3, 3))
+    for i in range(3):
+        for j in range(3):
+            s = 0.0
+            for k in range(N_SURF):
+                s += b[i, k] * t[k, j]
+            bt[i, j] = s
+    buf = _matvec(b, uf)
+    rhs = np.empty(3)
+    for i in range(3):
+        rhs[i] = nu[i] - buf[i]
+    v = np.empty(3)
+    if not _solve3(bt, rhs, v):
+        return False
+    vo = np.empty(3)
+    for j in range(3):
+        vo[j] = v[j] + off[j]
+    tv = _matvec(t, vo)
+    u = np.empty(N_SURF)
+    for i in range(N_SURF):
+        u[i] = tv[i] + uf[i]
+    for i in range(N_SURF):
+        if sa[SA_FAILED + i] == 0.0:
+            # as np.any(u > hi + tol) or np.any(u < lo - tol): a NaN does not count as a violation
+            if u[i] > pa[PA_HI + i] + _LIM_TOL or u[i] < pa[PA_LO + i] - _LIM_TOL:
+                return False
+    for i in range(N_SURF):
+        u_out[i] = u[i]
+    for j in range(3):
+        ch_out[j] = vo[j]
+    return True
+
+
+@numba.njit(cache=True)
+def allocate(pa, sa, b, nu, surf_pos_rad, off, u_out, ch_out):
+    r"""Surface commands for the virtual control ``nu`` (``Allocator.allocate``).
+
+    Ganged (seed eq. (4.23)) :math:`u = \mathrm{clip}(T(g_{in}^{-1}\nu + \mathrm{off}))` while no
+    surface is declared failed; afterwards :func:`reganged`, else :func:`priority_wls` with the failed
+    surfaces as known offsets, the channel offset added on the healthy surfaces, and the frozen
+    commands of the declared surfaces.
+
+    Parameters
+    ----------
+    pa, sa : ndarray
+        Allocator parameters and state (module docstring).
+    b : ndarray (3, 6)
+    nu : ndarray (3,)
+    surf_pos_rad : ndarray (6,)
+        Measured surface positions.
+    off : ndarray (3,)
+        Channel offset (the compensation −M̂ of (4.29)); zeros for none.
+    u_out : ndarray (6,)
+        Written: surface commands.
+    ch_out : ndarray (3,)
+        Written: the allocated deflection in channel units.
+    """
+    if not reconfigured(sa):
+        v = np.empty(3)
+        ganged_virtual(pa, b, nu, np.empty((3, 3)), False, v)
+        for j in range(3):
+            ch_out[j] = v[j] + off[j]
+        to_surfaces(pa, ch_out, u_out)
+        return
+    if reganged(pa, sa, b, nu, surf_pos_rad, off, u_out, ch_out):
+        _frozen(sa, u_out)
+        return
+    n = N_SURF
+    w_inv = np.empty(n)
+    pref = np.zeros(n)
+    lo = np.empty(n)
+    hi = np.empty(n)
+    for i in range(n):
+        w_inv[i] = pa[PA_WINV + i]
+        if sa[SA_FAILED + i] != 0.0:
+            w_inv[i] = 0.0
+            pref[i] = _held_position(sa, i, surf_pos_rad)
+    for i in range(n):
+        lo[i] = pa[PA_LO + i]
+        hi[i] = pa[PA_HI + i]
+        if sa[SA_FAILED + i] != 0.0:
+            # Python's builtin min/max: the first argument unless the second compares smaller/larger
+            lo[i] = pref[i] if pref[i] < lo[i] else lo[i]
+            hi[i] = pref[i] if pref[i] > hi[i] else hi[i]
+    healthy = np.empty(n, dtype=np.bool_)
+    for i in range(n):
+        healthy[i] = w_inv[i] > 0.0
+    axw = np.empty(3)
+    for i in range(3):
+        axw[i] = pa[PA_AXW + i]
+    u = np.empty(n)
+    priority_wls(b, nu, lo, hi, axw, pa[PA_REG], healthy, pref, u)
+    t = ganging_of(pa)
+    toff = _matvec(t, off)
+    for i in range(n):
+        uh = u[i] + toff[i] if healthy[i] else u[i]
+        u_out[i] = clip_float(uh, lo[i], hi[i])
+    if np.all(np.isfinite(u_out)):
+        ch = np.linalg.lstsq(t, u_out.copy(), np.finfo(np.float64).eps * n)[0]
+        for j in range(3):
+            ch_out[j] = ch[j]
+    else:
+        for j in range(3):
+            ch_out[j] = math.nan
+    _frozen(sa, u_out)

@@ -1,0 +1,459 @@
+r"""Compiled two-loop NDI (seed section 4.4.1, eqs. (4.22)–(4.27)) as numba kernels on flat arrays.
+
+The Python :class:`aftc_flight.controllers.ndi.NDIController` is the reference; ``ndi_step`` performs
+the same operations in the same order (equivalence to rounding: ``tests/fast/test_fast_ndi.py``).
+Building blocks (for the composed active-FTC kernel, which calls them in the order of
+``ActiveFTCController.step``):
+
+* onboard model: :func:`~.onboard_kernel.onboard_inner` (f, B of (4.22)),
+  :func:`~.onboard_kernel.onboard_outer_f` (f_out of (4.25)) — re-exported here;
+* :func:`rate_command` (4.26)–(4.27) with the PI integrator, :func:`accel_demand` (4.24) with the
+  command feed-forward, :func:`inner_virtual` (ν = ω̇_d − f), :func:`throttle` (airspeed loop);
+* allocation (:mod:`.alloc_kernel`, re-exported): ``ganged_gin``, ``inv3``, ``mul3``,
+  ``ganged_virtual``, ``to_surfaces``, ``allocate``, ``declare_failed``, ``reconfigured``;
+* :func:`actuator_step` — the onboard actuator model (4.30) of ``filters.ActuatorModel`` on its
+  own parameter/state arrays from :func:`pack_actuator` (one pair per instance).
+
+Arrays (float64). ``meas``, ``cmd``, ``out``: :mod:`aftc_flight.fast.layout`.
+
+Parameters ``P`` (``N_P``), from :func:`pack_ndi`:
+
+================  =====  ==============================================================
+``P_MODEL``       0      onboard model, ``N_PMODEL`` = 84 entries (:mod:`.onboard_kernel`);
+                         ``P`` itself can be passed wherever a ``P_model`` is expected
+``P_KP``          84     outer gains ω_β, ω_α, ω_μ (1/s, 3)
+``P_KI``          87     outer integral gains k₂ = ω²/4 (1/s², 3)
+``P_WMAX``        90     rate-command limits p, q, r (rad/s, 3)
+``P_KIN``         93     inner gains ω_p, ω_q, ω_r (1/s, 3)
+``P_VT_KP``       96     airspeed loop k_p (1/(m/s))
+``P_VT_KI``       97     airspeed loop k_i (1/(m/s·s))
+``P_VT_IMAX``     98     airspeed integrator clamp (m/s·s)
+``P_FF``          99     1.0: command feed-forward on (``FlightGains.feedforward``)
+``P_OUTER_INT``   100    1.0: outer integral on (``FlightGains.outer_integral``)
+``P_XI_MAX``      101    outer integrator clamp (rad·s)
+``P_DT``          102    dt (s)
+``P_ALLOC``       103    allocator parameters, ``N_PALLOC`` = 43 entries (:mod:`.alloc_kernel`)
+================  =====  ==============================================================
+
+``N_P`` = 146. State ``S`` (``N_S``):
+
+================  =====  ==============================================================
+``S_VT_INTEG``    0      airspeed integrator (m/s·s)
+``S_THR_TRIM``    1      throttle trim (0..1)
+``S_XI``          2      outer integrators ∫e of β, α, μ (rad·s, 3)
+``S_ALLOC``       5      allocator state, ``N_SALLOC`` = 30 entries (failed set, held positions,
+                         frozen commands; :mod:`.alloc_kernel`)
+================  =====  ==============================================================
+
+``N_S`` = 35. Slices ``P[P_ALLOC:P_ALLOC_END]`` and ``S[S_ALLOC:S_ALLOC_END]`` are the allocator's
+``pa`` and ``sa``.
+
+Actuator model arrays (:func:`pack_actuator`), n surfaces: ``PACT`` = [b0, b1, a1 (Tustin lag),
+max_step (rad per frame), has_rate (0/1), frames (delay), n, lo[n], hi[n]] (``N_PACT(n)`` = 7 + 2n);
+``SACT`` = [ring index, z[n] (lag state), prev[n] (rate-limit memory), buf[max(frames,1)·n] (delay
+line, row-major)] (``N_SACT(n, frames)``).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba
+import numpy as np
+
+from ..controllers.defaults import DEFAULT_GAINS, FlightGains
+from ..controllers.interface import ControlOutput, FlightCommand, Measured
+from . import layout as L
+from .alloc_kernel import (N_PALLOC, N_SALLOC, alloc_reset, allocate, clip_float, declare_failed,
+                           ganged_gin, ganged_virtual, inv3, mul3, pack_alloc, priority_wls,
+                           reconfigured, redistributed_pinv, to_surfaces)
+from .layout import (C_HAS_DDOT, C_VT, C_X, C_XDDOT, C_XDOT, M_ALPHA, M_BETA, M_P, M_SURF, M_VT,
+                     N_CMD, N_MEAS, N_OUT, N_SURF, O_SURF, O_THROTTLE, O_WCMD)
+from .onboard_kernel import N_PMODEL, gamma_mu, onboard_inner, onboard_outer_f, pack_onboard
+
+__all__ = [
+    "N_P", "N_S", "P_ALLOC", "P_ALLOC_END", "S_ALLOC", "S_ALLOC_END",
+    "pack_onboard", "onboard_inner", "onboard_outer_f", "gamma_mu",
+    "pack_ndi", "pack_alloc", "pack_actuator", "pack_measured", "pack_command",
+    "apply_g_out_inverse", "rate_command", "accel_demand", "inner_virtual", "throttle",
+    "ganged_gin", "inv3", "mul3", "ganged_virtual", "to_surfaces", "allocate", "declare_failed",
+    "reconfigured", "alloc_reset", "priority_wls", "redistributed_pinv", "clip_float",
+    "actuator_step", "ndi_step", "ndi_reset", "CompiledNDI",
+]
+
+P_MODEL = 0
+P_KP = N_PMODEL
+P_KI = P_KP + 3
+P_WMAX = P_KI + 3
+P_KIN = P_WMAX + 3
+P_VT_KP = P_KIN + 3
+P_VT_KI = P_VT_KP + 1
+P_VT_IMAX = P_VT_KI + 1
+P_FF = P_VT_IMAX + 1
+P_OUTER_INT = P_FF + 1
+P_XI_MAX = P_OUTER_INT + 1
+P_DT = P_XI_MAX + 1
+P_ALLOC = P_DT + 1
+P_ALLOC_END = P_ALLOC + N_PALLOC
+N_P = P_ALLOC_END
+
+S_VT_INTEG = 0
+S_THR_TRIM = 1
+S_XI = 2
+S_ALLOC = 5
+S_ALLOC_END = S_ALLOC + N_SALLOC
+N_S = S_ALLOC_END
+
+# actuator arrays
+A_B0, A_B1, A_A1, A_MAXSTEP, A_HASRATE, A_FRAMES, A_N, A_LO = 0, 1, 2, 3, 4, 5, 6, 7
+SA_I, SA_Z = 0, 1
+
+RAD2DEG = 180.0 / math.pi
+
+
+def N_PACT(n: int) -> int:
+    """Length of an actuator parameter array for n surfaces."""
+    return A_LO + 2 * n
+
+
+def N_SACT(n: int, frames: int) -> int:
+    """Length of an actuator state array for n surfaces and ``frames`` frames of delay."""
+    return SA_Z + 2 * n + max(frames, 1) * n
+
+
+# ------------------------------------------------------------------ packing (Python side)
+def pack_ndi(ctrl) -> tuple[np.ndarray, np.ndarray]:
+    """``(P, S)`` of a Python :class:`~aftc_flight.controllers.ndi.NDIController` (or a subclass such as
+    :class:`~aftc_flight.controllers.active_ftc.ActiveFTCController`), called after its ``reset()``.
+
+    Raises
+    ------
+    TypeError
+        If ``ctrl`` is not an NDIController or its onboard model is not the airframe's.
+    """
+    from ..controllers.ndi import NDIController
+    if not isinstance(ctrl, NDIController):
+        raise TypeError(f"pack_ndi needs an NDIController, got {type(ctrl).__name__}")
+    g = ctrl.gains
+    kp, ki, wmax, kin = ctrl._gain_lists()
+    p = np.zeros(N_P)
+    p[P_MODEL:P_MODEL + N_PMODEL] = pack_onboard(ctrl.model)
+    p[P_KP:P_KP + 3] = kp
+    p[P_KI:P_KI + 3] = ki
+    p[P_WMAX:P_WMAX + 3] = wmax
+    p[P_KIN:P_KIN + 3] = kin
+    p[P_VT_KP] = g.vt_kp_per_mps
+    p[P_VT_KI] = g.vt_ki_per_mps_s
+    p[P_VT_IMAX] = g.vt_integ_max_mps_s
+    p[P_FF] = 1.0 if g.feedforward else 0.0
+    p[P_OUTER_INT] = 1.0 if g.outer_integral else 0.0
+    p[P_XI_MAX] = g.outer_integ_max_rad_s
+    p[P_DT] = ctrl.dt_s
+    pa, sa = pack_alloc(ctrl.allocator)
+    p[P_ALLOC:P_ALLOC_END] = pa
+    s = np.zeros(N_S)
+    s[S_VT_INTEG] = ctrl._vt_integ
+    s[S_THR_TRIM] = ctrl._thr_trim
+    s[S_XI:S_XI + 3] = ctrl._x_integ
+    s[S_ALLOC:S_ALLOC_END] = sa
+    return p, s
+
+
+def pack_actuator(act) -> tuple[np.ndarray, np.ndarray]:
+    """``(PACT, SACT)`` of a :class:`~aftc_flight.controllers.filters.ActuatorModel` in its current state."""
+    n = int(act.n)
+    frames = int(act.frames)
+    pa = np.zeros(N_PACT(n))
+    pa[A_B0], pa[A_B1], pa[A_A1] = act._b0, act._b1, act._a1
+    if act.max_step is not None:
+        pa[A_MAXSTEP] = act.max_step
+        pa[A_HASRATE] = 1.0
+    pa[A_FRAMES] = frames
+    pa[A_N] = n
+    pa[A_LO:A_LO + n] = act._lo
+    pa[A_LO + n:A_LO + 2 * n] = act._hi
+    sa = np.zeros(N_SACT(n, frames))
+    sa[SA_I] = act._i
+    sa[SA_Z:SA_Z + n] = act._z
+    sa[SA_Z + n:SA_Z + 2 * n] = act._prev
+    sa[SA_Z + 2 * n:] = np.asarray(act._buf, dtype=float).ravel()
+    return pa, sa
+
+
+def pack_measured(m: Measured, out: np.ndarray | None = None) -> np.ndarray:
+    """``meas`` array (:mod:`.layout`) of a :class:`~aftc_flight.controllers.interface.Measured`."""
+    a = np.empty(N_MEAS) if out is None else out
+    a[L.M_T] = m.t_s
+    a[L.M_P:L.M_P + 3] = m.omega_radps
+    a[L.M_PDOT:L.M_PDOT + 3] = m.omega_dot_radps2
+    a[L.M_BETA:L.M_BETA + 3] = m.x_out_rad
+    a[L.M_PHI] = m.phi_rad
+    a[L.M_THETA] = m.theta_rad
+    a[L.M_PSI] = m.psi_rad
+    a[L.M_GAMMA] = m.gamma_rad
+    a[L.M_VT] = m.vt_mps
+    a[L.M_ALT] = m.alt_m
+    a[L.M_QBAR] = m.qbar_pa
+    a[L.M_THROTTLE] = m.throttle
+    a[M_SURF:M_SURF + N_SURF] = m.surf_pos_rad
+    return a
+
+
+def pack_command(cmd: FlightCommand, out: np.ndarray | None = None) -> np.ndarray:
+    """``cmd`` array (:mod:`.layout`) of a :class:`~aftc_flight.controllers.interface.FlightCommand`."""
+    a = np.zeros(N_CMD) if out is None else out
+    a[C_X:C_X + 3] = cmd.x_out_cmd_rad
+    a[C_XDOT:C_XDOT + 3] = cmd.x_out_cmd_dot_radps
+    if cmd.x_out_cmd_ddot_radps2 is None:
+        a[C_XDDOT:C_XDDOT + 3] = 0.0
+        a[C_HAS_DDOT] = 0.0
+    else:
+        a[C_XDDOT:C_XDDOT + 3] = cmd.x_out_cmd_ddot_radps2
+        a[C_HAS_DDOT] = 1.0
+    a[C_VT] = cmd.vt_cmd_mps
+    return a
+
+
+# ------------------------------------------------------------------ control laws
+@numba.njit(cache=True)
+def _pymin(a, b):
+    """Python's builtin ``min(a, b)`` (``a`` unless ``b < a``; NaN handling included)."""
+    return b if b < a else a
+
+
+@numba.njit(cache=True)
+def _pymax(a, b):
+    """Python's builtin ``max(a, b)``."""
+    return b if b > a else a
+
+
+@numba.njit(cache=True)
+def apply_g_out_inverse(alpha_rad, beta_rad, v, out):
+    r""":math:`g_{out}^{-1} v` (``laws.apply_g_out_inverse``), the closed-form inverse of (4.25)'s g_out.
+
+    .. math:: g_{out}^{-1} = \begin{bmatrix} \sin\alpha & 0 & \cos\alpha\cos\beta \\ 0 & 1 & \sin\beta \\
+              -\cos\alpha & 0 & \sin\alpha\cos\beta \end{bmatrix}
+    """
+    sa = math.sin(alpha_rad)
+    ca = math.cos(alpha_rad)
+    cb = math.cos(beta_rad)
+    sb = math.sin(beta_rad)
+    v0 = v[0]
+    v1 = v[1]
+    v2 = v[2]
+    out[0] = sa * v0 + ca * cb * v2
+    out[1] = v1 + sb * v2
+    out[2] = -ca * v0 + sa * cb * v2
+
+
+@numba.njit(cache=True)
+def rate_command(p, s, meas, cmd, wc_out):
+    r"""Outer loop, seed eqs. (4.26)–(4.27) (``NDIController.rate_command``); updates ``s[S_XI:]``.
+
+    .. math:: \dot x_d = \dot x_c + k_1 e + k_2\textstyle\int e,\quad
+              [p_c, q_c, r_c] = \mathrm{clip}\big(g_{out}^{-1}(\dot x_d - f_{out})\big)
+
+    (the PI form of (3.39) with critical damping :math:`k_2 = k_1^2/4`, READING.md on (3.40); the
+    integrator clamped at ``P_XI_MAX``; feed-forward and integral as the gains' flags say).
+    """
+    e = np.empty(3)
+    xd = np.empty(3)
+    for i in range(3):
+        e[i] = cmd[C_X + i] - meas[M_BETA + i]
+        xd[i] = p[P_KP + i] * e[i]
+    if p[P_FF] != 0.0:
+        for i in range(3):
+            xd[i] = xd[i] + cmd[C_XDOT + i]
+    if p[P_OUTER_INT] != 0.0:
+        lim = p[P_XI_MAX]
+        dt = p[P_DT]
+        for i in range(3):
+            s[S_XI + i] = clip_float(s[S_XI + i] + e[i] * dt, -lim, lim)
+        for i in range(3):
+            xd[i] = xd[i] + p[P_KI + i] * s[S_XI + i]
+    f = np.empty(3)
+    onboard_outer_f(p, meas, f)
+    v = np.empty(3)
+    for i in range(3):
+        v[i] = xd[i] - f[i]
+    apply_g_out_inverse(meas[M_ALPHA], meas[M_BETA], v, wc_out)
+    for i in range(3):
+        wc_out[i] = clip_float(wc_out[i], -p[P_WMAX + i], p[P_WMAX + i])
+
+
+@numba.njit(cache=True)
+def accel_demand(p, meas, wc, cmd, use_cmd, wd_out):
+    r"""Inner-loop desired angular acceleration, seed eq. (4.24), plus the command feed-forward
+    (``NDIController.accel_demand``; ``use_cmd`` False = its ``cmd=None``).
+
+    .. math:: \dot\omega_d = \mathrm{diag}(\omega_p,\omega_q,\omega_r)(\omega_c - \omega) + g_{out}^{-1}\ddot x_c
+    """
+    for i in range(3):
+        wd_out[i] = p[P_KIN + i] * (wc[i] - meas[M_P + i])
+    if use_cmd and p[P_FF] != 0.0 and cmd[C_HAS_DDOT] != 0.0:
+        ff = np.empty(3)
+        apply_g_out_inverse(meas[M_ALPHA], meas[M_BETA], cmd[C_XDDOT:C_XDDOT + 3], ff)
+        for i in range(3):
+            wd_out[i] = wd_out[i] + ff[i]
+
+
+@numba.njit(cache=True)
+def inner_virtual(wd, f_in, nu_out):
+    r"""Inner-loop NDI virtual control :math:`\nu = \dot\omega_d - f` of seed eq. (4.23) (``laws.inner_ndi_virtual``)."""
+    for i in range(3):
+        nu_out[i] = wd[i] - f_in[i]
+
+
+@numba.njit(cache=True)
+def throttle(p, s, meas, cmd):
+    r"""Airspeed hold by throttle (``NDIController.throttle`` / ``laws.airspeed_throttle``); updates
+    ``s[S_VT_INTEG]``.
+
+    .. math:: \delta_T = \mathrm{clip}_{[0,1]}\big(\delta_{T,trim} + k_p (V_c - V) + k_i \textstyle\int (V_c - V)\,dt\big)
+    """
+    vc = cmd[C_VT]
+    vt = meas[M_VT]
+    err = vc - vt
+    lim = p[P_VT_IMAX]
+    s[S_VT_INTEG] = _pymin(lim, _pymax(-lim, s[S_VT_INTEG] + err * p[P_DT]))
+    thr = s[S_THR_TRIM] + p[P_VT_KP] * (vc - vt) + p[P_VT_KI] * s[S_VT_INTEG]
+    return _pymin(1.0, _pymax(0.0, thr))
+
+
+@numba.njit(cache=True)
+def ndi_reset(p, s, trim_throttle):
+    """``NDIController.reset``: integrators 0, allocator reset, throttle trim set."""
+    s[S_VT_INTEG] = 0.0
+    s[S_THR_TRIM] = trim_throttle
+    for i in range(3):
+        s[S_XI + i] = 0.0
+    alloc_reset(s[S_ALLOC:S_ALLOC_END])
+
+
+@numba.njit(cache=True)
+def ndi_step(p, s, meas, cmd, out):
+    r"""One step of the two-loop NDI, seed eqs. (4.23)–(4.27) (``NDIController.step``).
+
+    :math:`u = \mathrm{alloc}(B, \dot\omega_d - f_{in})` with :math:`\dot\omega_d` from (4.24) on the
+    rate commands of (4.26)–(4.27). Writes ``out[O_SURF:O_SURF+6]``, ``out[O_THROTTLE]``,
+    ``out[O_WCMD:O_WCMD+3]`` (rad/s); other entries of ``out`` are not touched.
+    """
+    wc = np.empty(3)
+    rate_command(p, s, meas, cmd, wc)
+    f_in = np.empty(3)
+    b = np.empty((3, N_SURF))
+    onboard_inner(p, meas, f_in, b)
+    wd = np.empty(3)
+    accel_demand(p, meas, wc, cmd, True, wd)
+    nu = np.empty(3)
+    inner_virtual(wd, f_in, nu)
+    u = np.empty(N_SURF)
+    ch = np.empty(3)
+    allocate(p[P_ALLOC:P_ALLOC_END], s[S_ALLOC:S_ALLOC_END], b, nu, meas[M_SURF:M_SURF + N_SURF],
+             np.zeros(3), u, ch)
+    for i in range(N_SURF):
+        out[O_SURF + i] = u[i]
+    out[O_THROTTLE] = throttle(p, s, meas, cmd)
+    for i in range(3):
+        out[O_WCMD + i] = wc[i]
+
+
+# ------------------------------------------------------------------ actuator model (4.30)
+@numba.njit(cache=True)
+def actuator_step(pa, sa, u_cmd, out):
+    r"""Onboard actuator model, seed eq. (4.30): :math:`e^{-T_d s}/(1+\tau s)`, rate-limited, clipped
+    (``filters.ActuatorModel.step``: lag → rate limit → delay → clip). Advances ``sa``; writes the
+    modelled positions into ``out`` (n,).
+    """
+    n = int(pa[A_N])
+    frames = int(pa[A_FRAMES])
+    b0 = pa[A_B0]
+    b1 = pa[A_B1]
+    a1 = pa[A_A1]
+    rate = pa[A_HASRATE] != 0.0
+    ms = pa[A_MAXSTEP]
+    oz = SA_Z
+    op = SA_Z + n
+    ob = SA_Z + 2 * n
+    y = np.empty(n)
+    for i in range(n):
+        xi = u_cmd[i]
+        yi = b0 * xi + sa[oz + i]
+        sa[oz + i] = b1 * xi - a1 * yi
+        if rate:
+            lo = sa[op + i] - ms
+            hi = sa[op + i] + ms
+            yi = clip_float(yi, lo, hi)
+            sa[op + i] = yi
+        y[i] = yi
+    if frames > 0:
+        k = int(sa[SA_I])
+        row = ob + k * n
+        for i in range(n):
+            d = sa[row + i]
+            sa[row + i] = y[i]
+            y[i] = d
+        sa[SA_I] = (k + 1) % frames
+    for i in range(n):
+        out[i] = clip_float(y[i], pa[A_LO + i], pa[A_LO + n + i])
+
+
+# ------------------------------------------------------------------ Python drop-in
+class CompiledNDI:
+    """Drop-in for :class:`~aftc_flight.controllers.ndi.NDIController` running :func:`ndi_step`.
+
+    Same constructor arguments; implements the Controller protocol (``reset``, ``step``) with the
+    same outputs and diagnostics (``p_cmd_dps``, ``q_cmd_dps``, ``r_cmd_dps``). ``step`` packs the
+    Measured/FlightCommand into arrays on every call (a few µs of Python); a compiled loop calls
+    :func:`ndi_step` directly on ``P``/``S``.
+    """
+
+    name = "ndi"
+
+    def __init__(self, model, alloc, dt_s: float, gains: FlightGains = DEFAULT_GAINS) -> None:
+        from ..controllers.ndi import NDIController
+        self._init_from(NDIController(model, alloc, dt_s, gains))
+
+    def _init_from(self, ref) -> None:
+        self._ref = ref
+        self.model = ref.model
+        self.allocator = ref.allocator  # configuration only; the kernel's state lives in S
+        self.dt_s = ref.dt_s
+        self.gains = ref.gains
+        self.diagnostic_names = ("p_cmd_dps", "q_cmd_dps", "r_cmd_dps")
+        self.P, self.S = pack_ndi(ref)  # validates the model and allocator now
+        self._meas = np.zeros(N_MEAS)
+        self._cmd = np.zeros(N_CMD)
+        self._out = np.zeros(N_OUT)
+
+    @classmethod
+    def from_controller(cls, ctrl) -> "CompiledNDI":
+        """Compiled twin of an NDIController in its current state (its P/S packed now; ``ctrl``
+        itself is not advanced by :meth:`step`)."""
+        obj = cls.__new__(cls)
+        obj._init_from(ctrl)
+        return obj
+
+    def reset(self, m: Measured, trim_surf_rad: np.ndarray, trim_throttle: float) -> None:
+        self._ref.reset(m, trim_surf_rad, trim_throttle)
+        self.P, self.S = pack_ndi(self._ref)
+
+    def declare_failed(self, surface: str, position_rad: float | None = None,
+                       command_rad: float | None = None) -> None:
+        """As :meth:`Allocator.declare_failed`, on the kernel's allocator state."""
+        try:
+            j = self.allocator.config.surfaces.index(surface)
+        except ValueError:
+            raise ValueError(f"unknown surface {surface!r}; known: "
+                             f"{', '.join(self.allocator.config.surfaces)}") from None
+        declare_failed(self.S[S_ALLOC:S_ALLOC_END], j, position_rad is not None,
+                       0.0 if position_rad is None else float(position_rad),
+                       command_rad is not None, 0.0 if command_rad is None else float(command_rad))
+
+    def step(self, m: Measured, cmd: FlightCommand) -> ControlOutput:
+        """Seed eqs. (4.23)–(4.27) through :func:`ndi_step`."""
+        out = self._out
+        ndi_step(self.P, self.S, pack_measured(m, self._meas), pack_command(cmd, self._cmd), out)
+        p, q, r = (out[O_WCMD:O_WCMD + 3] * RAD2DEG).tolist()
+        return ControlOutput(out[O_SURF:O_SURF + N_SURF].copy(), float(out[O_THROTTLE]),
+                             {"p_cmd_dps": p, "q_cmd_dps": q, "r_cmd_dps": r})
