@@ -26,7 +26,10 @@ import weakref
 from pathlib import Path
 from typing import Any, Callable, Mapping, Sequence
 
+import numpy as np
+
 from ..runtime import Event, InjectedFault, RunMeta, RunResult
+from .blocks import check_block
 from .errors import TelemetryError
 from .mavlink_inject import (
     MAV_RESULT_ACCEPTED, MAV_RESULT_DENIED, MAV_RESULT_TEMPORARILY_REJECTED, MAV_RESULT_UNSUPPORTED,
@@ -207,6 +210,7 @@ class MavlinkSink:
         self._pending: list[InjectedFault] = []
         self._last: Mapping[str, float] = {}
         self._last_row: list[float] | None = None  # step_row's values, made a mapping when needed
+        self._last_block_t = -math.inf
         self._names: tuple[str, ...] = ()
         self._t = 0.0
         self._epoch_s = self._wall()
@@ -276,6 +280,7 @@ class MavlinkSink:
         self._home = None
         self._prev_pos = None
         self._state_override = None
+        self._last_block_t = -math.inf
 
     def step(self, t_s: float, values: Mapping[str, float]) -> None:
         """Send the streams that are due at ``t_s``; service inbound traffic at ``rx_rate_hz``."""
@@ -299,6 +304,42 @@ class MavlinkSink:
         elif t_s >= self._next_rx - _EPS_S:
             self._next_rx = t_s + self._rx_dt_s
             self.service()
+
+    def step_block(self, t_s: Any, rows: Any) -> None:
+        """k consecutive steps at once (``t_s`` (k,), ``rows`` (k, n_signals) in signal order).
+
+        Each stream sends at its configured rate, from the rows of the steps at which per-step delivery
+        would have sent it (the same due-time rule, evaluated by a binary search for the next due step
+        instead of a test per step), so a ground station sees the same messages, rates, values and
+        ``time_boot_ms`` stamps. Inbound traffic (commands, parameter requests, injections) is serviced
+        once per block, after its messages: a reply or an accepted injection waits at most one block
+        (<= 0.1 s of simulated time for the compiled loop). Events of the block come after it
+        (``event``), so their STATUSTEXT follows the block's stream messages.
+        """
+        t, r = check_block(t_s, rows, len(self._names), self._last_block_t)
+        k = t.shape[0]
+        if k == 0:
+            return
+        names = self._names
+        if self._home is None:
+            self._t = float(t[0])
+            first = dict(zip(names, r[0].tolist()))
+            self._home = (_f(first, "lat_deg"), _f(first, "lon_deg"), _f(first, "alt_m"))
+        i = 0
+        while True:
+            j = i + int(np.searchsorted(t[i:], self._next_any - _EPS_S, side="left"))
+            if j >= k:
+                break
+            tj = float(t[j])
+            self._t = tj
+            self._send_due(tj, dict(zip(names, r[j].tolist())))
+            i = j + 1
+        last = float(t[-1])
+        self._last_block_t = last
+        self._t = last
+        self._last, self._last_row = {}, r[-1].tolist()
+        self._next_rx = last + self._rx_dt_s
+        self.service()
 
     def _latest(self) -> Mapping[str, float]:
         """The last step's values as a mapping."""

@@ -1,4 +1,5 @@
-"""Pacing of simulated time to wall time (``--speed X``): a sink that sleeps in ``step()``."""
+"""Pacing of simulated time to wall time (``--speed X``): a sink that sleeps in ``step()`` (or once per
+``step_block``)."""
 
 from __future__ import annotations
 
@@ -76,6 +77,24 @@ class Pacer:
     def step_row(self, t_s: float, row: Sequence[float]) -> None:
         """:meth:`step` for a runner that publishes rows (the values are not looked at)."""
         self.step(t_s, _NO_VALUES)
+
+    def step_block(self, t_s: Sequence[float], rows: object) -> None:
+        """Pace a block of steps: sleep (once) until the wall time of the block's last step.
+
+        The first block anchors the reference at its first step, so blocks and single steps keep the
+        same rate. Live view with blocks: placed last (as :func:`.factory.build_sinks` does) the other
+        sinks publish a block as soon as the runner has computed it, right after the previous block's
+        sleep ended, so a viewer sees the stream advance in jumps of one block and each step up to one
+        block (<= 0.1 s for the compiled loop) before its paced wall time; a Pacer placed first would
+        make it up to one block late instead. Either way the offset is bounded by the block length and
+        the average rate is exact. The rows are not looked at.
+        """
+        k = len(t_s)
+        if k == 0:
+            return
+        if self._t0_wall is None:
+            self.step(float(t_s[0]), _NO_VALUES)
+        self.step(float(t_s[k - 1]), _NO_VALUES)
 
     def event(self, event: Event) -> None:
         pass

@@ -43,6 +43,7 @@ import numpy as np
 
 from ..runtime import Event, RunMeta, RunResult
 from .errors import TelemetryError
+from .blocks import check_block, schedule_picks
 from .geometry import aircraft_mesh, euler_to_quaternion_xyzw
 from .signals import SeriesGroup, layout_signals
 
@@ -238,6 +239,7 @@ class RerunSink:
         self._t = np.empty(cap)
         self._buf = np.empty((cap, len(self._col_names)))
         self._n = 0
+        self._last_t = -math.inf
         self._next_flush_t = self.flush_every_s
 
         # (entity, column indices, constant columns) per panel
@@ -379,6 +381,7 @@ class RerunSink:
         if n == self._cap:
             self._flush()
             n = 0
+        self._last_t = t_s
         self._t[n] = t_s
         row = self._buf[n]
         row[:] = values
@@ -394,6 +397,51 @@ class RerunSink:
         if t_s >= self._next_flush_t - _EPS_S:
             self._flush()
             self._next_flush_t = t_s + self.flush_every_s
+
+    def step_block(self, t_s: np.ndarray, rows: np.ndarray) -> None:
+        """k consecutive steps at once (``t_s`` (k,), ``rows`` (k, n_signals) in signal order; copied).
+
+        Gives the same recording as :meth:`step_row` on each row in turn: the block is cut where
+        per-step delivery would flush (every ``flush_every_s`` of simulated time, or when the batch is
+        full), and poses and trajectory points are picked by the same schedule
+        (:func:`.blocks.schedule_picks`), so entity paths, sample counts, values and the trajectory's
+        segments are equal. The cost is a few array copies per block instead of per step.
+        """
+        t, rows = check_block(t_s, rows, self._buf.shape[1], self._last_t)
+        k = t.shape[0]
+        if k == 0:
+            return
+        self._last_t = float(t[-1])
+        i = 0
+        while i < k:
+            n = self._n
+            if n == self._cap:
+                self._flush()
+                n = 0
+            end = min(k, i + self._cap - n)
+            # first step of [i, end) at which step_row would flush after storing it
+            f = i + int(np.searchsorted(t[i:end], self._next_flush_t - _EPS_S, side="left"))
+            flush = f < end
+            if flush:
+                end = f + 1
+            m = end - i
+            seg_t = t[i:end]
+            self._t[n:n + m] = seg_t
+            self._buf[n:n + m] = rows[i:end]
+            self._n = n + m
+            if self._has_pose:
+                picks, self._next_pose_t = schedule_picks(seg_t, self._next_pose_t, self.pose_dt_s, _EPS_S)
+                if picks:
+                    sel = rows[i + np.asarray(picks)]
+                    self._pose_t.extend(seg_t[picks].tolist())
+                    self._pose_rows.append(sel[:, self._pose_idx])
+                picks, self._next_traj_t = schedule_picks(seg_t, self._next_traj_t, self.traj_dt_s, _EPS_S)
+                if picks:
+                    self._traj.extend(map(tuple, rows[i + np.asarray(picks)][:, self._pose_idx[:3]].tolist()))
+            if flush:
+                self._flush()
+                self._next_flush_t = float(t[end - 1]) + self.flush_every_s
+            i = end
 
     def _flush(self) -> None:
         n = self._n
@@ -419,7 +467,7 @@ class RerunSink:
             self.rows_logged += n
             self._n = 0
         if self._pose_t:
-            rows = np.array(self._pose_rows)
+            rows = np.vstack(self._pose_rows)  # 1-D rows (step_row) and 2-D blocks (step_block)
             q = euler_to_quaternion_xyzw(*np.deg2rad(rows[:, 3:6]).T)
             ok = np.all(np.isfinite(rows), axis=1)
             if ok.any():
