@@ -80,3 +80,87 @@ def flight_metrics(t: np.ndarray, sig: Mapping[str, np.ndarray], channels: tuple
     out["isolation"] = {"faulted": sorted(faulted), "alarmed": sorted(alarmed),
                         "correct": faulted == alarmed}
     return out
+
+
+#: two paired runs must agree to this (deg) before the first fault onset, or the pairing is broken
+PAIRING_TOL_DEG = 1e-9
+
+
+def fault_free_twin(scenario):
+    """The scenario's fault-free twin for a paired comparison: the same model with ``faults = []``.
+
+    Everything else is kept: the seed (which seeds JSBSim's gust generator and the sensor-noise
+    generator), commands, model error, limits, duration. The sensor model draws the same number of
+    noise samples per step whether or not a fault is present, and the runner's random streams do not
+    depend on the faults, so the twin flies the same gust and noise histories; the two runs are
+    identical up to the first fault onset (checked by :func:`paired_deviation_rmse` with ``onset_s``).
+    Only the gust filter's dependence on the flown airspeed and altitude (Dryden scale lengths) can
+    make the gust histories drift apart after the onset, by the fault's own effect on the flight.
+    """
+    return scenario.model_copy(update={"faults": []})
+
+
+def paired_deviation_rmse(t_fault_s, y_fault, t_free_s, y_free, *, onset_s: float | None = None,
+                          from_s: float | None = None) -> float:
+    r"""RMSE of the deviation a fault causes, from a paired fault-free run with the same seed.
+
+    The tracking RMSE of seed eq. (4.31), :math:`\sqrt{\frac1N\sum(x_c - x)^2}`, with the reference
+    :math:`x_c` replaced by the same controller's fault-free trajectory flown through the same gust
+    and sensor-noise histories:
+
+    .. math:: \mathrm{RMSE}_{pair} = \sqrt{\frac1N \sum_{i=1}^N \left(y^{fault}_i - y^{free}_i\right)^2}
+
+    The plain (4.31) RMSE mixes the fault's effect with the turbulence floor that no controller
+    removes; this one is the part attributable to the fault (it is 0 for a fault that changes
+    nothing, whatever the turbulence). It is not the headline figure: it explains it.
+
+    Parameters
+    ----------
+    t_fault_s, y_fault : array_like
+        Time (s) and the faulted-axis signal (any unit, e.g. true β in degrees) of the faulted run.
+    t_free_s, y_free : array_like
+        The same for the fault-free twin (:func:`fault_free_twin`).
+    onset_s : float, optional
+        First fault onset: the two runs must agree to :data:`PAIRING_TOL_DEG` at every sample before
+        it, else ``ValueError`` (the pairing is broken, e.g. a random stream that depends on the fault).
+    from_s : float, optional
+        Only samples at or after this time enter the RMSE (default: the whole common run).
+
+    Returns
+    -------
+    float
+        The RMSE over the samples both runs have (a run that ended early, diverged or crashed, is
+        compared up to its end; its status says so). NaN if a sample in that window is not finite.
+
+    Raises
+    ------
+    ValueError
+        Mismatched lengths of a time array and its signal, no common sample, time grids that differ,
+        or paired runs that differ before ``onset_s``.
+    """
+    tf, yf = np.asarray(t_fault_s, dtype=float).reshape(-1), np.asarray(y_fault, dtype=float).reshape(-1)
+    tr, yr = np.asarray(t_free_s, dtype=float).reshape(-1), np.asarray(y_free, dtype=float).reshape(-1)
+    if tf.size != yf.size or tr.size != yr.size:
+        raise ValueError(f"paired_deviation_rmse: time and signal lengths differ ({tf.size}/{yf.size}, "
+                         f"{tr.size}/{yr.size})")
+    n = min(tf.size, tr.size)
+    if n == 0:
+        raise ValueError("paired_deviation_rmse: no common samples")
+    tf, yf, tr, yr = tf[:n], yf[:n], tr[:n], yr[:n]
+    if not np.allclose(tf, tr, rtol=0.0, atol=1e-9):
+        raise ValueError("paired_deviation_rmse: the two runs have different time grids")
+    d = yf - yr
+    if onset_s is not None:
+        pre = tf < onset_s - 1e-9
+        if pre.any():
+            worst = float(np.nanmax(np.abs(d[pre]))) if np.isfinite(d[pre]).any() else math.inf
+            if not worst <= PAIRING_TOL_DEG:
+                raise ValueError(f"paired_deviation_rmse: the paired runs differ by {worst:.3g} before the "
+                                 f"fault onset at {onset_s:g} s (not the same gust/noise history)")
+    if from_s is not None:
+        d = d[tf >= from_s - 1e-9]
+        if d.size == 0:
+            raise ValueError(f"paired_deviation_rmse: no samples at or after {from_s:g} s")
+    if not np.all(np.isfinite(d)):
+        return math.nan
+    return float(math.sqrt(np.mean(d * d)))
