@@ -15,14 +15,23 @@ stabilators +1; ``rudder``: both rudders +1, e.g. a fault of the shared rudder c
 
 Pinning is immediate (the rate limit is bypassed): a conservative (harsher) model of a hardover.
 Sensor faults (scenario and run-time) go to the sensor model (:func:`sensor_faults`,
-:meth:`FaultInjector.inject`); link modes (delay, dropout) are not implemented on the YF-22:
-:func:`unsupported_faults` lists them so the runner's ``check_scenario`` refuses them before flying.
+:meth:`FaultInjector.inject`).
+
+Link modes (``delay``: the shape's value is the delay in s; ``dropout``: the shape's value is the
+probability a sample is lost; semantics in :mod:`aftc_flight.flight.links`): on an actuator channel
+they act on the *command link* to the surfaces (:meth:`FaultInjector.command`: what the surfaces
+receive; the controller and the healthy reference model keep the command as sent, so
+``fault_true_*`` is the deflection error the link causes); on a sensor channel on the *measurement
+link* to the controller (:func:`sensor_links`, handed to the sensor model). :func:`unsupported_faults`
+refuses what would fly silently wrong: a delay that rounds to zero steps (shorter than half a step),
+a negative delay, a dropout probability outside [0, 1] (e.g. a sine shape).
 
 Run-time injections (:class:`aftc_flight.runtime.InjectedFault`) start at the step they arrive, with a
 constant magnitude: actuator modes as above; sensor ``bias``/``fdi`` (offset, SI), ``scale`` (gain
 error: 0 healthy, −1 reads zero), ``noise`` (1-σ), ``spike`` (spike size), ``stuck`` (holds the
-reading at onset), ``drift`` (the magnitude is a rate, SI per second, from the onset on). ``clear``
-ends the run-time faults of the channel (all channels when None), actuator and sensor alike.
+reading at onset), ``drift`` (the magnitude is a rate, SI per second, from the onset on); link
+``delay`` (magnitude in s) and ``dropout`` (probability) on an actuator or sensor channel. ``clear``
+ends the run-time faults of the channel (all channels when None), actuator, sensor and link alike.
 """
 
 from __future__ import annotations
@@ -34,6 +43,7 @@ import numpy as np
 from ..airframe.data import SURFACES
 from ..controllers.filters import ActuatorModel, clip_float
 from ..runtime import Event
+from .links import LINK_MODES, LinkBank
 
 R2D = 180.0 / math.pi
 _MODES = ("bias", "loss_of_effectiveness", "stuck", "float", "hardover")
@@ -91,17 +101,70 @@ class _Active:
         self.hold: np.ndarray | None = None
 
 
-def unsupported_faults(faults) -> list[tuple[int, str]]:
-    """``(index, message)`` for the scenario faults this runner cannot fly (link modes)."""
+def _is_link(f) -> bool:
+    return getattr(f, "kind", None) == "link" or f.mode in LINK_MODES
+
+
+def link_magnitude_issue(mode: str, values: np.ndarray, dt_s: float) -> str | None:
+    """Why a link fault's shape values (at the step times) cannot be flown as meant, or None."""
+    v = np.asarray(values, dtype=float)
+    if not np.all(np.isfinite(v)):
+        return f"{mode}: non-finite magnitude"
+    if mode == "delay":
+        if np.any(v < 0):
+            return f"delay: the shape goes negative ({float(v.min()):g} s); a delay is >= 0 s"
+        short = (v != 0) & (np.rint(v / dt_s) == 0)
+        if np.any(short):
+            return (f"delay: {float(v[short].max()):g} s is shorter than half a step (dt = {dt_s:g} s) "
+                    "and would round to no delay")
+    elif np.any((v < 0) | (v > 1)):
+        return f"dropout: the shape leaves [0, 1] ({float(v.min()):g}..{float(v.max()):g}); it is a probability"
+    return None
+
+
+def unsupported_faults(faults, dt_s: float | None = None, n_steps: int | None = None,
+                       seed: int = 0) -> list[tuple[int, str]]:
+    """``(index, message)`` for the scenario faults this runner cannot fly: a mode that is not a yf22
+    mode, or a link fault whose shape :func:`link_magnitude_issue` rejects at the step times (checked
+    when ``dt_s`` and ``n_steps`` are given)."""
     out = []
     for i, f in enumerate(faults):
+        if _is_link(f):
+            if dt_s is not None and n_steps is not None:
+                t = np.arange(int(n_steps) + 1) * float(dt_s)
+                msg = link_magnitude_issue(f.mode, core_shape(f, seed * 1000 + i).values(t), float(dt_s))
+                if msg is not None:
+                    out.append((i, f"{f.mode} on {f.channel}: {msg}"))
+            continue
         kind = getattr(f, "kind", None) or ("sensor" if f.channel not in _ACTUATOR_CHANNELS else "actuator")
-        if kind == "link" or f.mode in ("delay", "dropout"):
-            out.append((i, f"{f.mode} on {f.channel}: link faults (delay, dropout) are not implemented by the "
-                           "yf22 runner; use an actuator mode (" + ", ".join(_MODES) + ") or a sensor mode"))
-        elif kind == "actuator" and f.mode not in _MODES:
+        if kind == "actuator" and f.mode not in _MODES:
             out.append((i, f"{f.mode} on {f.channel}: not an actuator mode of the yf22 runner"))
     return out
+
+
+def has_link_faults(faults) -> bool:
+    """Whether a fault list holds a link fault (a compiled loop without links dispatches on it)."""
+    return any(_is_link(f) for f in faults)
+
+
+def sensor_links(faults, seed: int, dt_s: float, n_steps: int) -> LinkBank | None:
+    """The scenario's measurement-link faults (link modes on sensor channels) as a
+    :class:`~aftc_flight.flight.links.LinkBank` over the sensor channels, or None without any. Fault
+    ``i`` draws from ``default_rng(seed * 1000 + i)`` (the sensor faults' seeding)."""
+    from .sensors import FAULT_CHANNELS
+
+    t = np.arange(int(n_steps) + 1) * float(dt_s)
+    bank = None
+    for i, f in enumerate(faults):
+        if not _is_link(f) or f.channel in _ACTUATOR_CHANNELS:
+            continue
+        if f.channel not in FAULT_CHANNELS:
+            raise ValueError(f"faults[{i}]: link fault on {f.channel!r}: not a measured channel of the yf22")
+        if bank is None:
+            bank = LinkBank(FAULT_CHANNELS, n_steps, dt_s)
+        bank.add(f.channel, f.mode, [FAULT_CHANNELS.index(f.channel)], core_shape(f, seed * 1000 + i).values(t),
+                 np.random.default_rng(seed * 1000 + i), label=f"{f.mode} on sensor link {f.channel}")
+    return bank
 
 
 def sensor_faults(faults, seed: int) -> list:
@@ -124,8 +187,16 @@ class FaultInjector:
         self.dt_s = dt_s
         self.t = np.arange(n_steps + 1) * dt_s
         self.items: list[_Active] = []
+        self.seed = int(seed)
+        #: command links to the six surfaces (None without a command-link fault)
+        self.links: LinkBank | None = None
         for i, f in enumerate(faults):
             if getattr(f, "kind", "actuator") == "sensor":
+                continue
+            if _is_link(f):
+                if f.channel in _ACTUATOR_CHANNELS:
+                    self._add_link(f.channel, f.mode, core_shape(f, seed * 1000 + i).values(self.t),
+                                   np.random.default_rng(seed * 1000 + i), f"{f.mode} on command link {f.channel}")
                 continue
             if getattr(f, "kind", "actuator") != "actuator" or f.mode not in _MODES:
                 raise ValueError(f"faults[{i}]: {f.mode} on {f.channel} is not supported by the flight runner "
@@ -144,6 +215,23 @@ class FaultInjector:
         self._bias = [0.0] * n
         self._held = [False] * n
         self._active = self._active_prev = [False] * n
+        self._u_last: np.ndarray | None = None
+
+    def _add_link(self, channel: str, mode: str, values: np.ndarray, rng: np.random.Generator, label: str,
+                  k: int = 0, runtime: bool = False) -> None:
+        cols = [i for i, x in enumerate(channel_vector(channel).tolist()) if x != 0.0]
+        if self.links is None:
+            self.links = LinkBank(SURFACES, len(self.t) - 1, self.dt_s)
+            if k > 0 and self._u_last is not None:  # created mid-run: the surfaces hold the last command
+                self.links.prime(k, self._u_last)
+        self.links.add(channel, mode, cols, values, rng, label=label, runtime=runtime)
+
+    def command(self, k: int, u_cmd: np.ndarray) -> np.ndarray:
+        """What the surfaces receive at step ``k`` for the controller's command ``u_cmd`` (the command
+        links; ``u_cmd`` itself without a command-link fault)."""
+        if self.links is None:
+            return u_cmd
+        return self.links.transmit(k, u_cmd)
 
     def inject(self, f, t_s: float, sensors=None) -> list[Event]:
         """Add a run-time :class:`~aftc_flight.runtime.InjectedFault` from now on (sensor channels go to
@@ -155,10 +243,15 @@ class FaultInjector:
                 if it.label.startswith("runtime") and (f.channel is None or it.channel == f.channel) \
                         and it.end_s > t_s:
                     it.end_s = t_s  # apply() reports the fault_end
+            if self.links is not None and (f.channel is None or f.channel in _ACTUATOR_CHANNELS):
+                for ch in dict.fromkeys(self.links.clear_runtime(k, f.channel)):
+                    evs.append(Event(t_s, "fault_end", f"runtime link fault on {ch} cleared", ch))
             if sensors is not None and (f.channel is None or f.channel not in _ACTUATOR_CHANNELS):
-                for ch in dict.fromkeys(sensors.clear_runtime(f.channel)):
+                for ch in dict.fromkeys(sensors.clear_runtime(f.channel, k)):
                     evs.append(Event(t_s, "fault_end", f"runtime fault on sensor {ch} cleared", ch))
             return evs
+        if f.mode in LINK_MODES:
+            return self._inject_link(f, k, t_s, sensors)
         if f.channel is not None and f.channel not in _ACTUATOR_CHANNELS:
             if sensors is None:
                 return [Event(t_s, "status", f"run-time sensor fault on {f.channel}: no sensor model", f.channel,
@@ -195,6 +288,35 @@ class FaultInjector:
         except ValueError as e:
             return [Event(t_s, "status", str(e), f.channel, "warning")]
         return []
+
+    def _inject_link(self, f, k: int, t_s: float, sensors) -> list[Event]:
+        """A run-time link fault of constant magnitude from step ``k`` on (the measurement link from
+        the next measurement on: this step's was taken before the injection arrived)."""
+        mag = float(f.magnitude)
+        where = "command" if f.channel in _ACTUATOR_CHANNELS else "sensor"
+        label = f"runtime {f.mode} on {where} link {f.channel}"
+        if f.channel is None:
+            return [Event(t_s, "status", f"run-time {f.mode}: needs a channel", None, "warning")]
+        if f.channel not in _ACTUATOR_CHANNELS and sensors is None:
+            return [Event(t_s, "status", f"run-time {f.mode} on sensor {f.channel}: no sensor model", f.channel,
+                          "warning")]
+        vals = np.zeros_like(self.t)
+        vals[k + (where == "sensor"):] = mag
+        msg = link_magnitude_issue(f.mode, vals, self.dt_s)
+        if msg is None and mag == 0.0:
+            msg = f"{f.mode}: zero magnitude (no fault)"
+        if msg is not None:
+            return [Event(t_s, "status", f"run-time {f.mode} on {f.channel} refused: {msg}", f.channel, "warning")]
+        rng = np.random.default_rng((self.seed, k))
+        try:
+            if where == "command":
+                self._add_link(f.channel, f.mode, vals, rng, label, k=k, runtime=True)
+                return []  # apply() reports the onset
+            sensors.add_link(f.channel, f.mode, vals, rng, k=k, n_steps=len(self.t) - 1,
+                             label=label)
+        except ValueError as e:
+            return [Event(t_s, "status", str(e), f.channel, "warning")]
+        return [Event(t_s, "fault_onset", label, f.channel, "warning")]
 
     def apply(self, k: int, t_s: float, u_cmd: np.ndarray) -> list[Event]:
         """Write this step's fault properties (only those that change) and advance the healthy
@@ -255,6 +377,15 @@ class FaultInjector:
             elif self._held[i]:
                 io.hold_at(i, None)
                 self._held[i] = False
+        links = self.links
+        if links is not None:  # command-link faults: their windows count as faulted surfaces
+            la = links.active(k)
+            for i in links.linked:
+                if la[i]:
+                    act[i] = True
+            for kind, label, ch in links.events(k):
+                events.append(Event(t_s, kind, label, ch, "warning" if kind == "fault_onset" else "info"))
+        self._u_last = u_cmd
         self._eff = eff
         self._bias = bias
         self._active_prev, self._active = getattr(self, "_active", act), act

@@ -16,8 +16,15 @@ Sensor faults (scenario and run-time, on ``p q r alpha beta phi theta psi vt``) 
 model: the controller sees the corrupted measurement, the truth is untouched; ``sensor_fault_<ch>_<unit>``
 (``_dps`` for p, q, r, ``_mps`` for vt, ``_deg`` otherwise) records what they add to the measurement (0
 without one). ``RunMeta.extra["runtime_sensor_channels"]`` tells sinks (MAVLink) which sensor channels a
-run-time injection may address. :func:`check_scenario` (the CLI's pre-flight hook) refuses link faults
-(delay, dropout), which this runner does not implement; ``run`` returns an ``error`` result for them.
+run-time injection may address.
+
+Link faults (``delay`` in s, ``dropout`` probability; :mod:`aftc_flight.flight.links`): on an actuator
+channel the surfaces receive the delayed / dropped-and-held command (``surf_cmd_*`` stays the command
+the controller sent, ``fault_true_*`` is the deflection error the link causes); on a sensor channel the
+controller receives the delayed / held measurement (recorded in the measured signals and
+``sensor_fault_*``; the truth is unchanged). :func:`check_scenario` (the CLI's pre-flight hook) refuses
+only link shapes that would fly silently wrong (a delay shorter than half a step, a negative delay, a
+dropout probability outside [0, 1]); ``run`` returns an ``error`` result for them.
 
 Never raises for a diverged run: NaN/Inf, |α| > 45°, |β| > 45°, or a body rate above 500°/s gives
 status ``diverged``; altitude below 5 m gives ``crashed``; results up to then are kept.
@@ -38,7 +45,7 @@ from ..controllers.allocation import AllocatorConfig
 from ..controllers.defaults import DEFAULT_FDI
 from ..runtime import (STATUS_CRASHED, STATUS_DIVERGED, STATUS_ERROR, STATUS_INTERRUPTED, STATUS_OK,
                        Event, Recorder, RunMeta, RunResult)
-from .faults import FaultInjector, sensor_faults, unsupported_faults
+from .faults import FaultInjector, sensor_faults, sensor_links, unsupported_faults
 from .guidance import build_plan
 from .metrics import flight_metrics
 from .onboard import AirframeOnboard
@@ -71,9 +78,12 @@ def signal_names() -> tuple[str, ...]:
 
 
 def check_scenario(scenario) -> list[tuple[tuple, str]]:
-    """What this runner cannot fly, as ``[(model path, message)]`` (the CLI's pre-flight hook): link
-    faults (delay, dropout) on any channel. Sensor faults are flown (through the sensor model)."""
-    return [(("faults", i, "mode"), msg) for i, msg in unsupported_faults(scenario.faults)]
+    """What this runner cannot fly, as ``[(model path, message)]`` (the CLI's pre-flight hook): a link
+    fault whose shape would fly silently wrong (:func:`~aftc_flight.flight.faults.link_magnitude_issue`).
+    Actuator, sensor and link faults are flown."""
+    dt = float(scenario.dt_s)
+    return [(("faults", i, "shape"), msg) for i, msg in
+            unsupported_faults(scenario.faults, dt, int(round(scenario.duration_s / dt)), scenario.seed)]
 
 
 def _limits(scenario, data) -> tuple[np.ndarray, np.ndarray, float | None]:
@@ -136,7 +146,7 @@ def run(scenario, controller: str, *, seed: int | None = None, sinks: Sequence =
 
     if controller not in CONTROLLERS:
         return fail(f"unknown controller {controller!r}; known: {', '.join(CONTROLLERS)}")
-    refused = unsupported_faults(scenario.faults)
+    refused = unsupported_faults(scenario.faults, dt, n_steps, seed)
     if refused:
         return fail(f"faults[{refused[0][0]}]: {refused[0][1]}")
     try:
@@ -155,7 +165,8 @@ def run(scenario, controller: str, *, seed: int | None = None, sinks: Sequence =
         io.set_environment(scenario.environment.turbulence, scenario.environment.wind_ned_mps, seed)
         rng = np.random.default_rng(seed)
         sensors = SensorModel(dt, dict(scenario.sensors.noise), dict(scenario.sensors.bias),
-                              scenario.sensors.angular_accel, rng, faults=sensor_faults(scenario.faults, seed))
+                              scenario.sensors.angular_accel, rng, faults=sensor_faults(scenario.faults, seed),
+                              links=sensor_links(scenario.faults, seed, dt, n_steps))
         alloc = AllocatorConfig(SURFACES, GANGED_TO_SURFACES, u_min, u_max, np.ones(len(SURFACES)))
         ctrl = build_controller(controller, model, alloc, dt, sensors, data, scenario.detector, rate)
         injector = FaultInjector(scenario.faults, io, dt, n_steps, seed, data, rate)
@@ -215,7 +226,7 @@ def run(scenario, controller: str, *, seed: int | None = None, sinks: Sequence =
     for k in range(n_steps + 1):
         t_s = k * dt
         meas = sensors.measure(truth, t_s)
-        sf_now = bool(sensors.faults)  # before this step's injections
+        sf_now = bool(sensors.faults) or sensors.links is not None  # before this step's injections
         cmd = plan.at(k)
         out = ctrl.step(meas, cmd)
         u = out.surf_cmd_rad
@@ -228,7 +239,7 @@ def run(scenario, controller: str, *, seed: int | None = None, sinks: Sequence =
             for f in inj.poll_injections(t_s):
                 events.extend(injector.inject(f, t_s, sensors))
         events.extend(injector.apply(k, t_s, u))
-        io.set_surfaces(u)
+        io.set_surfaces(injector.command(k, u))  # through the command links (u itself without one)
         io.set_throttle(out.throttle_cmd)
         # -- record --
         mx, mw, tx, tw = meas.x_out_rad.tolist(), meas.omega_radps.tolist(), truth.x_out_rad.tolist(), \

@@ -18,6 +18,12 @@ removed by :meth:`SensorModel.clear_runtime`. μ is measured as its own signal: 
 reach it. (The seed's chapter-4 FDI monitors actuators only: a sensor fault is something the active
 FTC is *not* designed to detect or isolate; its actuator FDI may read it as an actuator fault.)
 
+Measurement-link faults (``delay``, ``dropout`` on the same channels; :mod:`aftc_flight.flight.links`)
+act last: the link carries the sensor's output (truth + bias + noise + sensor faults) to the
+controller, which receives the delayed or held sample. They are part of :meth:`SensorModel.fault_error`
+(the received value minus the clean one) and, on a gyro, reach the filtered-gyro angular acceleration
+(computed from the received rates); the ``ideal`` accelerometer has its own path and is not affected.
+
 Angular accelerations, two options (scenario ``sensors.angular_accel``):
 
 * ``ideal`` – JSBSim's ``accelerations/pdot-rad_sec2`` etc., exact and noise-free (what the seed uses);
@@ -42,6 +48,7 @@ import numpy as np
 from ..controllers.defaults import DEFAULT_GAINS
 from ..controllers.filters import IIR, lowpass2_coeffs
 from ..controllers.interface import Measured
+from .links import LinkBank
 
 DEG = math.pi / 180.0
 
@@ -50,6 +57,9 @@ _OMEGA = {"p": 0, "q": 1, "r": 2}
 #: measured channels a sensor fault can act on (the plant's sensor channels)
 FAULT_CHANNELS = ("p", "q", "r", "alpha", "beta", "phi", "theta", "psi", "vt")
 _XOUT = {"beta": 0, "alpha": 1, "mu": 2}
+#: link-bank columns (FAULT_CHANNELS order) sent before the angular-acceleration filter / after it
+_LINK_A = np.arange(5)  # p q r alpha beta
+_LINK_B = np.arange(5, 9)  # phi theta psi vt
 NOISE_KEYS = {
     "p": ("p_dps", DEG), "q": ("q_dps", DEG), "r": ("r_dps", DEG),
     "alpha": ("alpha_deg", DEG), "beta": ("beta_deg", DEG), "mu": ("mu_deg", DEG),
@@ -105,13 +115,16 @@ class SensorModel:
     angular_accel : {"ideal", "filtered_gyro"}
     rng : numpy.random.Generator
     accel_filter : (omega_n_radps, zeta)
+    faults : list of (channel, SensorFault), optional
+    links : LinkBank, optional
+        Measurement-link faults, columns :data:`FAULT_CHANNELS` (:func:`~aftc_flight.flight.faults.sensor_links`).
     """
 
     def __init__(self, dt_s: float, noise: dict[str, float], bias: dict[str, float], angular_accel: str,
                  rng: np.random.Generator,
                  accel_filter: tuple[float, float] = (DEFAULT_GAINS.indi_filter_wn_radps,
                                                       DEFAULT_GAINS.indi_filter_zeta),
-                 faults: list | None = None) -> None:
+                 faults: list | None = None, links: LinkBank | None = None) -> None:
         known = {k for v in NOISE_KEYS.values() for k in (v[0],)}
         known |= {k.rsplit("_", 1)[0] + ("_radps" if k.endswith("_dps") else "_rad") for k in known
                   if not k.endswith("_mps") and not k.endswith("_m")}
@@ -139,6 +152,10 @@ class SensorModel:
         self._fault_err = dict.fromkeys(FAULT_CHANNELS, 0.0)
         for ch, sf in faults or ():
             self.add_fault(ch, sf)
+        if links is not None and tuple(links.columns) != FAULT_CHANNELS:
+            raise ValueError(f"SensorModel: link bank columns must be {FAULT_CHANNELS}")
+        self.links: LinkBank | None = links if links else None
+        self._last: Measured | None = None  # the last measurement (primes a link bank created mid-run)
         self.accel_filter = accel_filter if angular_accel == "filtered_gyro" else None
         self._lp: IIR | None = None
         self._prev: np.ndarray | None = None
@@ -155,8 +172,27 @@ class SensorModel:
         self.faults.append((channel, fault))
         self._runtime.append(bool(runtime))
 
-    def clear_runtime(self, channel: str | None = None) -> list[str]:
-        """Remove the run-time faults on ``channel`` (all channels when None); returns the channels
+    def add_link(self, channel: str, mode: str, values: np.ndarray, rng: np.random.Generator, *, k: int,
+                 n_steps: int, label: str, runtime: bool = True) -> None:
+        """Add a measurement-link fault on ``channel`` (``values``: the shape at the n_steps + 1 step
+        times, s or probability) at step ``k``; the first bank is created here (its history before
+        ``k + 1`` is the last sample sent, as the receiver held it)."""
+        if channel not in FAULT_CHANNELS:
+            raise ValueError(f"link fault on {channel!r}: not a measured channel of the yf22 "
+                             "(p, q, r, alpha, beta, phi, theta, psi, vt)")
+        if self.links is None:
+            bank = LinkBank(FAULT_CHANNELS, n_steps, self.dt_s)
+            m = self._last
+            if m is not None:
+                w, x = m.omega_radps, m.x_out_rad
+                bank.prime(k + 1, (w[0], w[1], w[2], x[1], x[0], m.phi_rad, m.theta_rad, m.psi_rad, m.vt_mps))
+            self.links = bank
+        self.links.add(channel, mode, [FAULT_CHANNELS.index(channel)], values, rng, label=label,
+                       runtime=runtime)
+
+    def clear_runtime(self, channel: str | None = None, k: int | None = None) -> list[str]:
+        """Remove the run-time faults on ``channel`` (all channels when None) and end its run-time
+        link faults after step ``k`` (the last measured step; needed for links); returns the channels
         cleared. Scenario faults stay (they end with their shape)."""
         keep, flags, gone = [], [], []
         for (ch, f), rt in zip(self.faults, self._runtime):
@@ -166,6 +202,8 @@ class SensorModel:
                 keep.append((ch, f))
                 flags.append(rt)
         self.faults, self._runtime = keep, flags
+        if self.links is not None and k is not None:
+            gone += self.links.clear_runtime(k + 1, channel)
         return gone
 
     def fault_error(self) -> dict[str, float]:
@@ -194,6 +232,7 @@ class SensorModel:
             omega = omega + self._omega_sig * self.rng.standard_normal(3)
             xout = xout + self._xout_sig * self.rng.standard_normal(3)
         err = self._fault_err
+        links = self.links
         if self.faults:
             omega = omega.copy()
             xout = xout.copy()
@@ -204,6 +243,19 @@ class SensorModel:
                     omega[_OMEGA[ch]] = f.apply(omega[_OMEGA[ch]], t)
                 elif ch in _XOUT:
                     xout[_XOUT[ch]] = f.apply(xout[_XOUT[ch]], t)
+            if links is None:
+                for ch, v in clean.items():
+                    err[ch] = float((omega[_OMEGA[ch]] if ch in _OMEGA else xout[_XOUT[ch]]) - v)
+        if links is not None:  # the measurement link to the controller (after the sensor faults)
+            t = truth.t_s if t_s is None else t_s
+            k = int(round(t / self.dt_s))
+            if not self.faults:
+                omega = omega.copy()
+                xout = xout.copy()
+                clean = {"p": omega[0], "q": omega[1], "r": omega[2], "beta": xout[0], "alpha": xout[1]}
+            sent_a = (omega[0], omega[1], omega[2], xout[1], xout[0])
+            rx = links.transmit(k, sent_a, _LINK_A).tolist()
+            omega[0], omega[1], omega[2], xout[1], xout[0] = rx
             for ch, v in clean.items():
                 err[ch] = float((omega[_OMEGA[ch]] if ch in _OMEGA else xout[_XOUT[ch]]) - v)
         if self._lp is None:
@@ -218,21 +270,25 @@ class SensorModel:
         theta = truth.theta_rad + self._n("theta")
         psi = truth.psi_rad + self._n("psi")
         vt = truth.vt_mps + self._n("vt")
-        if self.faults:
+        if self.faults or links is not None:
             rest = {"phi": phi, "theta": theta, "psi": psi, "vt": vt}
             clean = dict(rest)
             for ch, f in self.faults:
                 if ch in rest:
                     rest[ch] = f.apply(rest[ch], t)
+            if links is not None:
+                sent_b = (rest["phi"], rest["theta"], rest["psi"], rest["vt"])
+                rest["phi"], rest["theta"], rest["psi"], rest["vt"] = links.transmit(k, sent_b, _LINK_B).tolist()
             for ch, v in clean.items():
                 err[ch] = rest[ch] - v
             phi, theta, psi, vt = rest["phi"], rest["theta"], rest["psi"], rest["vt"]
         elif any(err.values()):  # the last fault was cleared
             for ch in err:
                 err[ch] = 0.0
-        return Measured(
+        self._last = m = Measured(
             t_s=truth.t_s, omega_radps=omega, omega_dot_radps2=wdot, x_out_rad=xout,
             phi_rad=phi, theta_rad=theta, psi_rad=psi, gamma_rad=truth.gamma_rad,
             vt_mps=vt, alt_m=truth.alt_m + self._n("alt"),
             qbar_pa=truth.qbar_pa, surf_pos_rad=np.asarray(truth.surf_pos_rad, dtype=float),
             throttle=truth.throttle)
+        return m

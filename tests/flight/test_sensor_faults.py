@@ -1,6 +1,6 @@
 """Sensor faults on the YF-22: scenario and run-time, through the sensor model (the controller sees the
-corrupted measurement, the truth is untouched), recorded as ``sensor_fault_<ch>_<unit>``; link faults
-refused before flying."""
+corrupted measurement, the truth is untouched), recorded as ``sensor_fault_<ch>_<unit>``; link-fault
+shapes that would fly silently wrong refused before flying."""
 
 import math
 
@@ -67,18 +67,22 @@ def _scen(faults, duration=1.5):
         "sensors": {"angular_accel": "ideal"}, "faults": list(faults)})
 
 
-def test_check_scenario_refuses_link_faults_only():
+def test_check_scenario_flies_link_faults_and_refuses_only_silently_wrong_shapes():
     from aftc_flight.flight import runner
 
     sc = _scen([{"channel": "p", "mode": "bias", "shape": {"type": "step", "start_s": 0.5, "amplitude_dps": 2}},
                 {"channel": "aileron", "mode": "delay", "shape": {"type": "step", "start_s": 0.5, "amplitude_s": 0.1}},
                 {"channel": "vt", "mode": "dropout", "shape": {"type": "step", "start_s": 0.5, "amplitude": 0.3}}])
-    issues = runner.check_scenario(sc)
-    assert [loc for loc, _ in issues] == [("faults", 1, "mode"), ("faults", 2, "mode")]
-    assert all("link faults" in msg for _, msg in issues)
-    assert runner.check_scenario(_scen(sc.faults[:1])) == []
-    r = runner.run(sc, "ndi")  # called without the CLI: an error result, never a flight
-    assert r.status == "error" and "delay on aileron" in r.message and r.time_s.size == 0
+    assert runner.check_scenario(sc) == []  # link faults are flown now (tests/flight/test_link_faults.py)
+    bad = _scen(list(sc.faults[:1]) + [
+        {"channel": "rudder", "mode": "delay", "shape": {"type": "step", "start_s": 0.5, "amplitude_s": 0.001}},
+        {"channel": "q", "mode": "dropout", "shape": {"type": "sine", "start_s": 0.5, "amplitude": 0.5,
+                                                      "frequency_hz": 1.0}}])
+    issues = runner.check_scenario(bad)
+    assert [loc for loc, _ in issues] == [("faults", 1, "shape"), ("faults", 2, "shape")]
+    assert "shorter than half a step" in issues[0][1] and "it is a probability" in issues[1][1]
+    r = runner.run(bad, "ndi")  # called without the CLI: an error result, never a flight
+    assert r.status == "error" and "delay on rudder" in r.message and r.time_s.size == 0
 
 
 class _Injector:
