@@ -106,3 +106,119 @@ class SinkFan:
     def finish(self, result: Any) -> None:
         for s in self.sinks:
             s.finish(result)
+
+
+# ---------------------------------------------------------------- compiled engine (shared driver pieces)
+
+#: actuator fault mode codes of the compiled PEMFC kernel (:mod:`pemfc_lfc.pemfc_kernel`)
+A_BIAS, A_LOE, A_FLOAT, A_STUCK, A_HARDOVER = 0, 1, 2, 3, 4
+ACTUATOR_MODE_CODES = {"bias": A_BIAS, "loss_of_effectiveness": A_LOE, "float": A_FLOAT, "stuck": A_STUCK,
+                       "hardover": A_HARDOVER}
+
+#: engines a runner's ``run(..., engine=...)`` accepts
+ENGINES = ("compiled", "python")
+
+
+def never_stop() -> bool:
+    """Default ``should_stop`` of the runners (identity-checked: no chunking needed for it)."""
+    return False
+
+
+def check_engine(engine: str) -> None:
+    """One-line error for an unknown engine name."""
+    if engine not in ENGINES:
+        raise ValueError(f"unknown engine {engine!r}; known: {', '.join(ENGINES)}")
+
+
+def persistence_samples(persistence_s: Any, dt_s: float) -> np.ndarray:
+    """Samples a detector condition must hold: ``max(1, ceil(p / dt - 1e-9))`` per channel (the core
+    :class:`~aftc_flight.core.Detector` rule; :class:`~aftc_flight.core.FaultAnalyzer` uses the same
+    count with a strict ``>``)."""
+    import math
+
+    return np.array([max(1, int(math.ceil(float(p) / dt_s - 1e-9))) for p in np.atleast_1d(persistence_s)],
+                    dtype=np.int64)
+
+
+def chunk_bounds(n_steps: int, progress_every: int, chunked: bool) -> list[tuple[int, int]]:
+    """Step ranges ``[k0, k1)`` the compiled kernel runs between two calls back into Python.
+
+    With ``chunked`` (a ``should_stop``, a ``progress`` callback or sinks to feed) every range ends
+    on a step the Python loop reports progress after (``k % progress_every == 0``, i.e. every 0.1 s
+    of simulated time): ``[0, 1), [1, 1 + pe), ...``; ``should_stop`` is asked before each range
+    (the Python loop asks before every step). Otherwise one range covers the whole run.
+    """
+    if n_steps <= 0:
+        return []
+    if not chunked:
+        return [(0, n_steps)]
+    out = [(0, 1)]
+    k = 1
+    while k < n_steps:
+        k1 = min(n_steps, k + progress_every)
+        out.append((k, k1))
+        k = k1
+    return out
+
+
+def onset_steps(t_s: np.ndarray, pending: Sequence[tuple[float, str]], n_done: int) -> list[tuple[int, str]]:
+    """First executed step ``k < n_done`` with ``t_k >= t_on - 1e-12`` per pending onset (the Python
+    loops' fault-onset rule), in the order given; onsets never reached are left out."""
+    out = []
+    for t_on, ch in pending:
+        k = int(np.searchsorted(t_s[:n_done], t_on - 1e-12, side="left"))
+        if k < n_done:
+            out.append((k, ch))
+    return out
+
+
+def replay(fan: "SinkFan", names: Sequence[str], t_s: np.ndarray, rows: np.ndarray, k0: int, k1: int,
+           pre: dict, post: dict) -> None:
+    """Hand steps ``k0 .. k1-1`` to the sinks in the Python loop's order: the step's events before its
+    row (``pre[k]``), the row, then ``post[k]`` (a divergence status). Without sinks only the events
+    are collected (same list, same order)."""
+    if not fan.sinks:
+        for k in sorted(kk for kk in set(pre) | set(post) if k0 <= kk < k1):
+            for ev in pre.get(k, ()):
+                fan.event(ev)
+            for ev in post.get(k, ()):
+                fan.event(ev)
+        return
+    for k in range(k0, k1):
+        for ev in pre.get(k, ()):
+            fan.event(ev)
+        fan.step(float(t_s[k]), names, rows[k])
+        for ev in post.get(k, ()):
+            fan.event(ev)
+
+
+def restore_detector(detector: Any, t_s: np.ndarray, changes: np.ndarray, onsets: np.ndarray,
+                     alarm: np.ndarray, count: np.ndarray, run_start: np.ndarray) -> list[tuple[int, int, str]]:
+    """Put a core :class:`~aftc_flight.core.Detector` in the state a compiled run left it in.
+
+    ``changes`` (steps, channels) holds the kernel's change codes (1 detection, 2 clear) and
+    ``onsets`` the onset time of each new alarm; the records are rebuilt in the detector's own order
+    (closed ones in clear order, then the open ones) and installed with ``Detector.restore``, so the
+    metrics read ``detector.records`` exactly as after a Python run. Returns the changes as
+    ``(step, channel, kind)`` in step then channel order (the order of ``Detector.changes``).
+    """
+    from aftc_flight.core.detection import DetectionRecord
+
+    n_ch = detector.n_channels
+    opened: list = [None] * n_ch
+    closed: list = []
+    out = []
+    ks, js = np.nonzero(changes)
+    for k, j in zip(ks.tolist(), js.tolist()):
+        t = float(t_s[k])
+        if changes[k, j] == 1:
+            opened[j] = DetectionRecord(j, detector.names[j], float(onsets[k, j]), t)
+            out.append((k, j, "detection"))
+        else:
+            rec = opened[j]
+            closed.append(DetectionRecord(rec.channel, rec.name, rec.onset_s, rec.detection_s, t))
+            opened[j] = None
+            out.append((k, j, "clear"))
+    detector.restore((tuple(bool(a) for a in alarm.tolist()), tuple(int(c) for c in count.tolist()),
+                      tuple(float(r) for r in run_start.tolist()), tuple(opened), tuple(closed)))
+    return out

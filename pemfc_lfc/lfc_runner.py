@@ -37,7 +37,8 @@ from aftc_flight.runtime import (
 )
 
 from ._common import (
-    SinkFan, detection_list, fault_interval, finish_run, loop_strides, merge_intervals, time_grid,
+    SinkFan, check_engine, chunk_bounds, detection_list, fault_interval, finish_run, loop_strides, merge_intervals,
+    never_stop, onset_steps, persistence_samples, replay, restore_detector, time_grid,
 )
 from .lfc_control import (
     CONTROLLERS,
@@ -138,17 +139,60 @@ def signal_names() -> tuple[str, ...]:
 
 
 def run(scenario: Any, controller: str, *, seed: int, sinks: Sequence[Any] = (),
-        should_stop: Callable[[], bool] = lambda: False, progress: Callable[[float], None] | None = None) -> RunResult:
-    """Run one LFC scenario with ``controller`` in ``("lqr", "resilient")``."""
+        should_stop: Callable[[], bool] = never_stop, progress: Callable[[float], None] | None = None,
+        engine: str = "compiled") -> RunResult:
+    """Run one LFC scenario with ``controller`` in ``("lqr", "resilient")``.
+
+    ``engine="compiled"`` (default) runs the whole time loop in the numba kernel
+    :func:`pemfc_lfc.lfc_kernel.lfc_run_steps` (:func:`simulate_compiled`) when it covers the run, else
+    falls back to the Python reference loop :func:`simulate` with the reason in
+    ``RunMeta.extra["engine_fallback"]``; ``engine="python"`` always runs the reference loop.
+    ``RunMeta.extra["engine"]`` says which ran (sinks see it in ``start``).
+    """
+    check_engine(engine)
     if controller not in CONTROLLERS:
         raise ValueError(f"unknown LFC controller {controller!r}; known: {', '.join(CONTROLLERS)}")
     cfg = config_from_scenario(scenario, seed)
+    if engine == "compiled":
+        reason = compiled_unsupported(cfg, sinks)
+        if reason is None:
+            return simulate_compiled(cfg, controller, seed=seed, sinks=sinks, should_stop=should_stop,
+                                     progress=progress)
+        return simulate(cfg, controller, seed=seed, sinks=sinks, should_stop=should_stop, progress=progress,
+                        fallback_reason=reason)
     return simulate(cfg, controller, seed=seed, sinks=sinks, should_stop=should_stop, progress=progress)
 
 
+def compiled_unsupported(cfg: LFCRunConfig, sinks: Sequence[Any] = ()) -> str | None:
+    """Why the compiled engine cannot run this configuration (None when it can).
+
+    Not covered (the Python loop runs instead): sinks that poll run-time injections (MAVLink), a
+    scripted sensor-fault mode other than the additive ``bias``/``fdi``/``drift`` (``noise``,
+    ``spike``, ``stuck``, ``scale`` go through the core ``SensorFault`` each step), NNAS channels other
+    than m = n = 1 or with ``nonfinite="raise"``, or numba missing.
+    """
+    if any(callable(getattr(s, "poll_injections", None)) for s in sinks):
+        return "a sink polls run-time injections"
+    for _, mode, _, _ in cfg.sensor_faults:
+        if mode not in PRECOMPUTED_MODES:
+            return f"sensor fault mode {mode!r} is not compiled"
+    c = cfg.nnas.config
+    if not (c.m == 1 and c.n == 1) or c.nonfinite != "hold":
+        return "NNAS channels other than m = n = 1 with nonfinite='hold' are not compiled"
+    try:
+        from . import lfc_kernel  # noqa: F401
+    except ImportError as exc:  # numba missing or broken
+        return f"numba unavailable ({exc})"
+    return None
+
+
 def simulate(cfg: LFCRunConfig, controller: str, *, seed: int, sinks: Sequence[Any] = (),
-             should_stop: Callable[[], bool] = lambda: False, progress: Callable[[float], None] | None = None) -> RunResult:
-    """The simulation loop on an internal config (see :func:`run`)."""
+             should_stop: Callable[[], bool] = never_stop, progress: Callable[[float], None] | None = None,
+             fallback_reason: str | None = None) -> RunResult:
+    """The Python reference loop on an internal config (see :func:`run`).
+
+    ``fallback_reason``: why the compiled engine was not used (recorded in ``RunMeta.extra``).
+    """
     wall0 = time.perf_counter()
     design = cfg.design
     A, B, C, D = design.matrices()
@@ -176,7 +220,8 @@ def simulate(cfg: LFCRunConfig, controller: str, *, seed: int, sinks: Sequence[A
         scenario_name=cfg.name, plant="lfc", controller=controller, dt_s=cfg.dt_s, duration_s=cfg.duration_s,
         signal_names=names, fdi_channels=tuple(CHANNELS[i] for i in monitored),
         thresholds={CHANNELS[i]: float(cfg.thresholds_pu[i]) for i in monitored},
-        extra={"K": K.tolist(), "observer_poles": list(design.observer_poles)},
+        extra={"K": K.tolist(), "observer_poles": list(design.observer_poles), "engine": "python",
+               "engine_fallback": fallback_reason},
     )
     fan.start(meta)
     poll_every, progress_every = loop_strides(cfg.dt_s)
@@ -238,6 +283,125 @@ def simulate(cfg: LFCRunConfig, controller: str, *, seed: int, sinks: Sequence[A
         if k + 1 < n_steps:
             x = phi @ x + gam @ np.concatenate([u, load])
             ad.propagate(u, y)
+    sig = rec.signals()
+    metrics = lfc_metrics(sig, cfg, detector)
+    return finish_run(fan, rec, name=cfg.name, plant="lfc", controller=controller, status=status,
+                      status_t=status_t, message=message, wall0=wall0, signals=sig, metrics=metrics)
+
+
+def simulate_compiled(cfg: LFCRunConfig, controller: str, *, seed: int, sinks: Sequence[Any] = (),
+                      should_stop: Callable[[], bool] = never_stop,
+                      progress: Callable[[float], None] | None = None) -> RunResult:
+    """The compiled engine: the time loop of :func:`simulate` in :func:`pemfc_lfc.lfc_kernel.lfc_run_steps`.
+
+    Same set-up (design, discretization, observer, NNAS initial state, detector, pre-drawn noise from
+    ``default_rng(seed)`` exactly as :func:`simulate` draws it, additive faults sampled with the
+    shapes' ``values``), same records, metrics and :class:`~aftc_flight.runtime.Event` objects (built
+    after each kernel call from its change flags), same order of events and rows to the sinks.
+
+    Sinks, ``should_stop`` and ``progress`` are served between kernel calls: the kernel runs in
+    chunks of 0.1 s of simulated time (the Python loop's progress stride), ``should_stop`` is asked
+    before each chunk (the Python loop asks every step, so a stop lands up to 0.1 s later), and the
+    chunk's rows and events go to the sinks before ``progress`` is called. Without sinks, progress
+    and stop callback the whole run is one kernel call. Sinks that poll run-time injections are not
+    served here (:func:`compiled_unsupported`: :func:`run` falls back to :func:`simulate`).
+    """
+    from .lfc_kernel import BAD_ESTIMATE, DIVERGED, N_ROW, lfc_run_steps
+
+    wall0 = time.perf_counter()
+    design = cfg.design
+    A, B, C, D = design.matrices()
+    K, _ = design.gains()
+    phi, gam = discretize(A, np.hstack([B, D]), cfg.dt_s)
+    monitored = identifiable_channels(A)
+    detector = Detector(cfg.thresholds_pu[monitored], cfg.persistence_s, cfg.clear_fraction, cfg.dt_s,
+                        names=[CHANNELS[i] for i in monitored])
+    ad = AnomalyDetector(design, cfg.dt_s, cfg.nnas, detector)
+    rng = np.random.default_rng(seed)
+    t_arr = cfg.t_s
+    n_steps = t_arr.size
+    noise = rng.standard_normal((n_steps, N)) * cfg.noise_sigma_pu if np.any(cfg.noise_sigma_pu) else None
+    sensor_faults = [(ch, SensorFault(mode, shape, seed=fseed)) for ch, mode, shape, fseed in cfg.sensor_faults]
+    onset_pending = {CHANNELS[ch]: float(sf.shape.onset_s) for ch, sf in reversed(sensor_faults)}
+    f_ch = np.array([ch for ch, _ in sensor_faults], dtype=np.int64)
+    f_vals = (np.array([np.asarray(sf.shape.values(t_arr), dtype=float) for _, sf in sensor_faults])
+              if sensor_faults else np.zeros((0, n_steps)))
+    names = signal_names()
+    fan = SinkFan(sinks)
+    meta = RunMeta(
+        scenario_name=cfg.name, plant="lfc", controller=controller, dt_s=cfg.dt_s, duration_s=cfg.duration_s,
+        signal_names=names, fdi_channels=tuple(CHANNELS[i] for i in monitored),
+        thresholds={CHANNELS[i]: float(cfg.thresholds_pu[i]) for i in monitored},
+        extra={"K": K.tolist(), "observer_poles": list(design.observer_poles), "engine": "compiled",
+               "engine_fallback": None},
+    )
+    fan.start(meta)
+    _, progress_every = loop_strides(cfg.dt_s)
+    nm = monitored.size
+    ncfg = cfg.nnas.config
+    nnas_st = np.array(ad.bank.snapshot().channels, dtype=float).reshape(nm, 18)
+    eta = np.full(nm, float(ncfg.eta))
+    r_floor = np.full(nm, float(ncfg.r_floor))
+    rejected = np.zeros(nm, dtype=np.int64)
+    th = np.ascontiguousarray(detector.thresholds, dtype=float)
+    cl = np.ascontiguousarray(detector.clear_levels, dtype=float)
+    need = persistence_samples(detector.persistence_s, cfg.dt_s)
+    alarm = np.zeros(nm)
+    count = np.zeros(nm, dtype=np.int64)
+    run_start = np.full(nm, np.nan)
+    x = np.array(cfg.x0, dtype=float)
+    x_hat = np.array(ad.observer.x_hat, dtype=float)
+    obs = ad.observer
+    rows = np.empty((n_steps, N_ROW))
+    changes = np.zeros((n_steps, nm), dtype=np.int8)
+    onsets = np.full((n_steps, nm), np.nan)
+    noise_arr = noise if noise is not None else np.zeros((1, N))
+    args_tail = (t_arr, x, x_hat, np.zeros(N), f_ch, np.ascontiguousarray(f_vals), np.asarray(cfg.bias_pu, float),
+                 bool(np.any(cfg.bias_pu)), noise_arr, noise is not None, np.ascontiguousarray(C, dtype=float),
+                 bool(ad._c_identity), monitored.astype(np.int64), nnas_st, eta, r_floor, rejected,
+                 th, cl, need, alarm, count, run_start, np.ascontiguousarray(K), controller == "resilient",
+                 np.ascontiguousarray(phi), np.ascontiguousarray(gam), np.ascontiguousarray(obs.Fd),
+                 np.ascontiguousarray(ad._gd_u), np.ascontiguousarray(ad._gd_y), np.ascontiguousarray(cfg.load_pu),
+                 DIVERGED_PU * DIVERGED_PU, rows, changes, onsets)
+    chunked = bool(fan.sinks) or progress is not None or should_stop is not never_stop
+    status, status_t, message = STATUS_OK, None, ""
+    pending = [(t_on, ch) for ch, t_on in onset_pending.items()]
+    n_done = 0
+    for k0, k1 in chunk_bounds(n_steps, progress_every, chunked):
+        if should_stop():
+            status, status_t, message = STATUS_INTERRUPTED, float(t_arr[k0]), "stopped on request"
+            break
+        code, k_next, bad = lfc_run_steps(k0, k1, *args_tail)
+        if code == BAD_ESTIMATE:
+            raise ValueError(f"Detector.step: non-finite estimate on channel {detector.names[bad]!r} "
+                             f"at t={float(t_arr[k_next])}")
+        n_done = k_next
+        pre: dict = {}
+        post: dict = {}
+        for k, ch in onset_steps(t_arr, pending, k_next):
+            if k >= k0:
+                pre.setdefault(k, []).append(Event(float(t_arr[k]), "fault_onset", f"scripted false data on {ch}",
+                                                   channel=ch, severity="warning"))
+        ks, js = np.nonzero(changes[k0:k_next])
+        for k, j in zip((ks + k0).tolist(), js.tolist()):
+            kind = "detection" if changes[k, j] == 1 else "clear"
+            name = detector.names[j]
+            t_c = float(t_arr[k])
+            pre.setdefault(k, []).append(Event(
+                t_c, kind, f"{kind} on {name} (|O_s| {abs(rows[k, 30 + monitored[j]]):.3f} pu)",
+                channel=name, severity="warning" if kind == "detection" else "info"))
+        if code == DIVERGED:
+            t_d = float(t_arr[k_next - 1])
+            status, status_t, message = STATUS_DIVERGED, t_d, f"state left +-{DIVERGED_PU} pu"
+            post[k_next - 1] = [Event(t_d, "status", message, severity="error")]
+        replay(fan, names, t_arr, rows, k0, k_next, pre, post)
+        if code == DIVERGED:
+            break
+        if progress is not None and (k_next - 1) % progress_every == 0:
+            progress(float(t_arr[k_next - 1]))
+    restore_detector(detector, t_arr, changes[:n_done], onsets[:n_done], alarm, count, run_start)
+    rec = Recorder(names, max(1, n_done))
+    rec.append_block(t_arr[:n_done], rows[:n_done])
     sig = rec.signals()
     metrics = lfc_metrics(sig, cfg, detector)
     return finish_run(fan, rec, name=cfg.name, plant="lfc", controller=controller, status=status,

@@ -32,9 +32,12 @@ from aftc_flight.core import ActuatorFault, SensorFault, detection_rmse, detecti
 from aftc_flight.runtime import STATUS_DIVERGED, STATUS_INTERRUPTED, STATUS_OK, Event, Recorder, RunMeta, RunResult
 
 from ._common import (
-    SinkFan, detection_list, fault_interval, finish_run, loop_strides, merge_intervals, time_grid,
+    ACTUATOR_MODE_CODES, SinkFan, check_engine, chunk_bounds, detection_list, fault_interval, finish_run, loop_strides, merge_intervals,
+    never_stop, onset_steps, persistence_samples, replay, restore_detector, time_grid,
 )
-from .pemfc_control import CHANNELS, CONTROLLERS, PEMFC_PI, PEMFCController, PEMFCFDIDefaults, PIGains
+from .pemfc_control import (
+    CHANNELS, CONTROLLERS, PEMFC_PI, U_MAX_PU, U_MIN_PU, PEMFCController, PEMFCFDIDefaults, PIGains,
+)
 from .pemfc_model import FastConstants, PEMFCParams, make_fast_rk4, pemfc_rhs
 
 #: Set-points used when the scenario gives no ``p_h2_ref_atm`` / ``p_o2_ref_atm`` profile.
@@ -187,17 +190,70 @@ def signal_names() -> tuple[str, ...]:
 
 
 def run(scenario: Any, controller: str, *, seed: int, sinks: Sequence[Any] = (),
-        should_stop: Callable[[], bool] = lambda: False, progress: Callable[[float], None] | None = None) -> RunResult:
-    """Run one PEMFC scenario with ``controller`` in ``("fbl", "active-ftc")``."""
+        should_stop: Callable[[], bool] = never_stop, progress: Callable[[float], None] | None = None,
+        engine: str = "compiled") -> RunResult:
+    """Run one PEMFC scenario with ``controller`` in ``("fbl", "active-ftc")``.
+
+    ``engine="compiled"`` (default) runs the whole time loop in the numba kernel
+    :func:`pemfc_lfc.pemfc_kernel.pemfc_run_steps` (:func:`simulate_compiled`) when it covers the run,
+    else falls back to the Python reference loop :func:`simulate` with the reason in
+    ``RunMeta.extra["engine_fallback"]``; ``engine="python"`` always runs the reference loop.
+    ``RunMeta.extra["engine"]`` says which ran (sinks see it in ``start``).
+    """
+    check_engine(engine)
     if controller not in CONTROLLERS:
         raise ValueError(f"unknown PEMFC controller {controller!r}; known: {', '.join(CONTROLLERS)}")
-    return simulate(config_from_scenario(scenario, seed), controller, seed=seed, sinks=sinks,
-                    should_stop=should_stop, progress=progress)
+    cfg = config_from_scenario(scenario, seed)
+    if engine == "compiled":
+        reason = compiled_unsupported(cfg, sinks)
+        if reason is None:
+            return simulate_compiled(cfg, controller, seed=seed, sinks=sinks, should_stop=should_stop,
+                                     progress=progress)
+        return simulate(cfg, controller, seed=seed, sinks=sinks, should_stop=should_stop, progress=progress,
+                        fallback_reason=reason)
+    return simulate(cfg, controller, seed=seed, sinks=sinks, should_stop=should_stop, progress=progress)
+
+
+def compiled_unsupported(cfg: PEMFCRunConfig, sinks: Sequence[Any] = ()) -> str | None:
+    """Why the compiled engine cannot run this configuration (None when it can).
+
+    Not covered (the Python loop runs instead): sinks that poll run-time injections (MAVLink),
+    scripted sensor faults other than the additive ``bias``/``fdi``/``drift``, actuator faults with a
+    set position or a finite hard-over rate, a loss of effectiveness outside [0, 1] (the core raises),
+    NNAS channels other than m = n = 1 with ``nonfinite="hold"``, or numba missing.
+    """
+    if any(callable(getattr(s, "poll_injections", None)) for s in sinks):
+        return "a sink polls run-time injections"
+    for _, mode, _, _ in cfg.sensor_faults:
+        if mode not in ("bias", "fdi", "drift"):
+            return f"sensor fault mode {mode!r} is not compiled"
+    for _, mode, shape, limit in cfg.actuator_faults:
+        if mode not in ACTUATOR_MODE_CODES:
+            return f"actuator fault mode {mode!r} is not compiled"
+        af = ActuatorFault(mode, shape, limit=limit)
+        if af.position is not None or not math.isinf(af.rate):
+            return "actuator faults with a position or a finite rate are not compiled"
+        if mode == "loss_of_effectiveness":
+            v = np.asarray(shape.values(cfg.t_s), dtype=float)
+            if np.any((v != 0.0) & ((v < 0.0) | (v > 1.0))):
+                return "loss of effectiveness outside [0, 1] (the Python path reports it)"
+    c = cfg.fdi.nnas
+    if not (c.m == 1 and c.n == 1) or c.nonfinite != "hold":
+        return "NNAS channels other than m = n = 1 with nonfinite='hold' are not compiled"
+    try:
+        from . import pemfc_kernel  # noqa: F401
+    except ImportError as exc:  # numba missing or broken
+        return f"numba unavailable ({exc})"
+    return None
 
 
 def simulate(cfg: PEMFCRunConfig, controller: str, *, seed: int, sinks: Sequence[Any] = (),
-             should_stop: Callable[[], bool] = lambda: False, progress: Callable[[float], None] | None = None) -> RunResult:
-    """The simulation loop on an internal config (see :func:`run`)."""
+             should_stop: Callable[[], bool] = never_stop, progress: Callable[[float], None] | None = None,
+             fallback_reason: str | None = None) -> RunResult:
+    """The Python reference loop on an internal config (see :func:`run`).
+
+    ``fallback_reason``: why the compiled engine was not used (recorded in ``RunMeta.extra``).
+    """
     wall0 = time.perf_counter()
     p = cfg.params
     area = p.area_cm2
@@ -226,7 +282,8 @@ def simulate(cfg: PEMFCRunConfig, controller: str, *, seed: int, sinks: Sequence
     meta = RunMeta(scenario_name=cfg.name, plant="pemfc", controller=controller, dt_s=cfg.dt_s,
                    duration_s=cfg.duration_s, signal_names=names, fdi_channels=CHANNELS,
                    thresholds={c: float(v) for c, v in zip(CHANNELS, ctrl.detector.thresholds)},
-                   extra={"pi_k1_per_s": cfg.pi.k1_per_s, "pi_k2_per_s2": cfg.pi.k2_per_s2})
+                   extra={"pi_k1_per_s": cfg.pi.k1_per_s, "pi_k2_per_s2": cfg.pi.k2_per_s2, "engine": "python",
+                          "engine_fallback": fallback_reason})
     fan.start(meta)
     onset_pending = sorted({(float(f.shape.onset_s), CHANNELS[ch]) for ch, f in act}
                            | {(float(f.shape.onset_s), SENSOR_CHANNELS[ch]) for ch, f in sens})
@@ -300,6 +357,148 @@ def simulate(cfg: PEMFCRunConfig, controller: str, *, seed: int, sinks: Sequence
             progress(t)
         if k + 1 < n_steps:
             xs = rk4(xs, applied[0], applied[1], i_list[k], dt)
+    sig = rec.signals()
+    metrics = pemfc_metrics(sig, rec.time_s, cfg, ctrl)
+    return finish_run(fan, rec, name=cfg.name, plant="pemfc", controller=controller, status=status,
+                      status_t=status_t, message=message, wall0=wall0, signals=sig, metrics=metrics)
+
+
+def simulate_compiled(cfg: PEMFCRunConfig, controller: str, *, seed: int, sinks: Sequence[Any] = (),
+                      should_stop: Callable[[], bool] = never_stop,
+                      progress: Callable[[float], None] | None = None) -> RunResult:
+    """The compiled engine: the time loop of :func:`simulate` in :func:`pemfc_lfc.pemfc_kernel.pemfc_run_steps`.
+
+    Same set-up (initial state, controller settings, NNAS initial state from the controller's bank,
+    detector and analyzer, noise pre-drawn from ``default_rng(seed)``: ``standard_normal((n, 2))``
+    is the same stream as the Python loop's ``standard_normal(2)`` per step, tested), same records,
+    metrics and :class:`~aftc_flight.runtime.Event` objects (built after each kernel call from its
+    flags; the detector and fault analyzer are left in their end state for the metrics), same order
+    of events and rows to the sinks.
+
+    Sinks, ``should_stop`` and ``progress`` are served between kernel calls: chunks of 0.1 s of
+    simulated time (the Python loop's progress stride), ``should_stop`` asked before each chunk (a
+    stop lands up to 0.1 s later than in the Python loop), the chunk's events and rows handed to the
+    sinks, then ``progress``. Without sinks, progress and stop callback the run is one kernel call.
+    Sinks that poll run-time injections are not served here (:func:`compiled_unsupported`).
+    """
+    from aftc_flight.core.analyzer import FailureRecord
+
+    from .pemfc_kernel import BAD_ESTIMATE, BAD_REMAINING, DIVERGED, N_CS, N_ROW, pemfc_run_steps
+
+    wall0 = time.perf_counter()
+    p = cfg.params
+    area = p.area_cm2
+    i_fc = cfg.i_load_a / area
+    x0 = cfg.x0.copy() if cfg.x0 is not None else initial_state(cfg.ref_atm[0, 0], cfg.ref_atm[0, 1], float(i_fc[0]), p)
+    fan = SinkFan(sinks)
+    ctrl = PEMFCController(controller, p, cfg.dt_s, cfg.fdi, lambda ch, t_s: None, cfg.pi, cfg.thresholds_pu)
+    act = [(ch, ActuatorFault(mode, shape, limit=limit)) for ch, mode, shape, limit in cfg.actuator_faults]
+    sens = [(ch, SensorFault(mode, shape, seed=fseed)) for ch, mode, shape, fseed in cfg.sensor_faults]
+    rng = np.random.default_rng(seed)
+    names = signal_names()
+    t_arr = cfg.t_s
+    n_steps = t_arr.size
+    meta = RunMeta(scenario_name=cfg.name, plant="pemfc", controller=controller, dt_s=cfg.dt_s,
+                   duration_s=cfg.duration_s, signal_names=names, fdi_channels=CHANNELS,
+                   thresholds={c: float(v) for c, v in zip(CHANNELS, ctrl.detector.thresholds)},
+                   extra={"pi_k1_per_s": cfg.pi.k1_per_s, "pi_k2_per_s2": cfg.pi.k2_per_s2, "engine": "compiled",
+                          "engine_fallback": None})
+    fan.start(meta)
+    pending = sorted({(float(f.shape.onset_s), CHANNELS[ch]) for ch, f in act}
+                     | {(float(f.shape.onset_s), SENSOR_CHANNELS[ch]) for ch, f in sens})
+    _, progress_every = loop_strides(cfg.dt_s)
+    noisy = bool(np.any(cfg.noise_sigma_atm))
+    noise = rng.standard_normal((n_steps, 2)) if noisy else np.zeros((1, 2))
+    s_ch = np.array([ch for ch, _ in sens], dtype=np.int64)
+    s_vals = (np.array([np.asarray(sf.shape.values(t_arr), dtype=float) for _, sf in sens])
+              if sens else np.zeros((0, n_steps)))
+    a_ch = np.array([ch for ch, _ in act], dtype=np.int64)
+    a_mode = np.array([ACTUATOR_MODE_CODES[af.mode] for _, af in act], dtype=np.int64)
+    a_vals = (np.array([np.asarray(af.shape.values(t_arr), dtype=float) for _, af in act])
+              if act else np.zeros((0, n_steps)))
+    a_limit = np.array([np.nan if af.limit is None else float(af.limit) for _, af in act], dtype=float)
+    fc = FastConstants.of(p)
+    c = np.array([fc.ka, fc.kc, fc.c1, fc.c2, fc.phi_pvs_a, fc.phi_pvs_c, fc.na, fc.nc, fc.y_h2, fc.y_o2, fc.y_n2])
+    s = np.array([cfg.dt_s, cfg.pi.k1_per_s, cfg.pi.k2_per_s2, float(cfg.fdi.residual_tau_s), U_MIN_PU, U_MAX_PU,
+                  1.0 if ctrl.active else 0.0])
+    cs = np.zeros(N_CS)
+    fresh = np.array(ctrl.bank.snapshot().channels, dtype=float).reshape(2, 18)
+    nnas_st = fresh.copy()
+    nc = cfg.fdi.nnas
+    det = ctrl.detector
+    an = ctrl.analyzer
+    x = np.array(x0, dtype=float)
+    rows = np.empty((n_steps, N_ROW))
+    changes = np.zeros((n_steps, 2), dtype=np.int8)
+    onsets = np.full((n_steps, 2), np.nan)
+    declared = np.zeros((n_steps, 2), dtype=np.int8)
+    alarm = np.zeros(2)
+    count = np.zeros(2, dtype=np.int64)
+    run_start = np.full(2, np.nan)
+    an_count = np.zeros(2, dtype=np.int64)
+    an_since = np.full(2, np.nan)
+    failed = np.zeros(2)
+    args = (t_arr, x, np.ascontiguousarray(i_fc, dtype=float), np.ascontiguousarray(cfg.i_load_a, dtype=float),
+            np.ascontiguousarray(cfg.ref_atm, dtype=float), s_vals, s_ch, np.asarray(cfg.bias_atm, dtype=float),
+            np.asarray(cfg.noise_sigma_atm, dtype=float), noise, noisy,
+            a_ch, a_mode, a_vals, a_limit, np.full(len(act), np.nan), np.full(len(act), np.nan),
+            c, s, cs, nnas_st, fresh, np.full(2, float(nc.eta)), np.full(2, float(nc.r_floor)),
+            np.zeros(2, dtype=np.int64),
+            np.ascontiguousarray(det.thresholds, dtype=float), np.ascontiguousarray(det.clear_levels, dtype=float),
+            persistence_samples(det.persistence_s, cfg.dt_s), alarm, count, run_start,
+            np.ascontiguousarray(an.tolerance, dtype=float), int(persistence_samples(an.confirmation_s, cfg.dt_s)[0]),
+            an_count, an_since, failed, rows, changes, onsets, declared)
+    chunked = bool(fan.sinks) or progress is not None or should_stop is not never_stop
+    status, status_t, message = STATUS_OK, None, ""
+    n_done = 0
+    records: list = []
+    for k0, k1 in chunk_bounds(n_steps, progress_every, chunked):
+        if should_stop():
+            status, status_t, message = STATUS_INTERRUPTED, float(t_arr[k0]), "stopped on request"
+            break
+        code, k_next, bad = pemfc_run_steps(k0, k1, *args)
+        if code == BAD_ESTIMATE:
+            raise ValueError(f"Detector.step: non-finite estimate on channel {CHANNELS[bad]!r} "
+                             f"at t={float(t_arr[k_next])}")
+        if code == BAD_REMAINING:
+            raise ValueError(f"FaultAnalyzer.step: non-finite remaining fault on {CHANNELS[bad]!r}")
+        n_done = k_next
+        pre: dict = {}
+        post: dict = {}
+        for k, ch_name in onset_steps(t_arr, [pv for pv in pending], k_next):
+            if k >= k0:
+                pre.setdefault(k, []).append(Event(float(t_arr[k]), "fault_onset", f"scripted fault on {ch_name}",
+                                                   channel=ch_name, severity="warning"))
+        ks, js = np.nonzero(declared[k0:k_next])
+        for k, j in zip((ks + k0).tolist(), js.tolist()):
+            t_c = float(t_arr[k])
+            records.append(FailureRecord(j, CHANNELS[j], t_c, float(an_since[j])))
+            pre.setdefault(k, []).extend([
+                Event(t_c, "failure_declared", f"valve {CHANNELS[j]} failed: fault not cancelled after "
+                      f"{cfg.fdi.confirmation_s:g} s", channel=CHANNELS[j], severity="error"),
+                Event(t_c, "reconfiguration", f"redundant {CHANNELS[j]} valve switched in",
+                      channel=CHANNELS[j], severity="warning")])
+        ks, js = np.nonzero(changes[k0:k_next])
+        for k, j in zip((ks + k0).tolist(), js.tolist()):
+            kind = "detection" if changes[k, j] == 1 else "clear"
+            pre.setdefault(k, []).append(Event(
+                float(t_arr[k]), kind, f"{kind} on {CHANNELS[j]} (M {rows[k, 19 + j]:+.3f} pu)",
+                channel=CHANNELS[j], severity="warning" if kind == "detection" else "info"))
+        if code == DIVERGED:
+            t_d = float(t_arr[k_next - 1])
+            status, status_t = STATUS_DIVERGED, t_d
+            message = "a partial pressure left (0, inf) or the command is not finite"
+            post[k_next - 1] = [Event(t_d, "status", message, severity="error")]
+        replay(fan, names, t_arr, rows, k0, k_next, pre, post)
+        if code == DIVERGED:
+            break
+        if progress is not None and (k_next - 1) % progress_every == 0:
+            progress(float(t_arr[k_next - 1]))
+    restore_detector(det, t_arr, changes[:n_done], onsets[:n_done], alarm, count, run_start)
+    an.restore((tuple(int(v) for v in an_count.tolist()), tuple(float(v) for v in an_since.tolist()),
+                tuple(bool(v) for v in failed.tolist()), tuple(records)))
+    rec = Recorder(names, max(1, n_done))
+    rec.append_block(t_arr[:n_done], rows[:n_done])
     sig = rec.signals()
     metrics = pemfc_metrics(sig, rec.time_s, cfg, ctrl)
     return finish_run(fan, rec, name=cfg.name, plant="pemfc", controller=controller, status=status,

@@ -80,8 +80,13 @@ def test_runner_contract_names_determinism_and_stop():
         calls["n"] += 1
         return calls["n"] > 50
 
-    c = _run("attack_sine.yaml", "resilient", should_stop=stop)
-    assert c.status == STATUS_INTERRUPTED and len(c.time_s) == 50
+    c = _run("attack_sine.yaml", "resilient", should_stop=stop, engine="python")
+    assert c.status == STATUS_INTERRUPTED and len(c.time_s) == 50  # the Python loop asks every step
+    calls["n"] = 0
+    d = _run("attack_sine.yaml", "resilient", should_stop=stop)  # compiled: asked before each 0.1 s chunk
+    assert d.status == STATUS_INTERRUPTED and len(d.time_s) == 1 + 49 * 10
+    assert d.status_time_s == a.time_s[len(d.time_s)]
+    assert np.array_equal(d.signals["fault_est_x3_pu"], a.signals["fault_est_x3_pu"][: len(d.time_s)])
 
 
 class _Sink:
