@@ -1,0 +1,284 @@
+"""Link faults (delay, dropout) on the YF-22: the pure source-index functions against the core's
+LinkFault, the command links to the surfaces and the measurement links to the controller in JSBSim
+flights, run-time injection, determinism, and bit-identity with the link path on but idle."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from aftc_flight.airframe.data import SURFACES, load_airframe_data
+from aftc_flight.controllers.filters import ActuatorModel
+from aftc_flight.core.modes import LinkFault
+from aftc_flight.core.shapes import Step
+from aftc_flight.flight.links import LinkBank, compose_sources, delay_source, dropout_source
+from aftc_flight.runtime import InjectedFault
+from aftc_flight.scenario import validate_scenario
+
+D2R = math.pi / 180.0
+DT = 1.0 / 120.0
+ROOT = Path(__file__).resolve().parents[2]
+
+
+# ---------------------------------------------------------------- pure functions (no JSBSim)
+
+def _core_out(lf: LinkFault, x: np.ndarray) -> np.ndarray:
+    return np.array([lf.transmit(v, k * DT) for k, v in enumerate(x)])
+
+
+def test_constant_delay_equals_core_linkfault_once_the_line_has_filled():
+    n_tot, k0, n = 400, 100, 24
+    x = np.random.default_rng(0).normal(size=n_tot)
+    v = np.where(np.arange(n_tot) >= k0, n * DT, 0.0)
+    src = delay_source(v, DT)
+    core = _core_out(LinkFault("delay", Step(k0 * DT - 1e-9, 1.0), DT, delay_s=n * DT), x)
+    assert np.array_equal(src[:k0], np.arange(k0))                      # healthy before the onset
+    assert np.all(src[k0:k0 + n] == k0 - 1)                             # nothing new has arrived yet: hold
+    assert np.array_equal(x[src[k0 + n:]], core[k0 + n:])               # then the core's delay exactly
+    assert np.array_equal(src[k0 + n:], np.arange(k0 + n, n_tot) - n)
+    # from t = 0: the first sample until the line fills, exactly as the core class
+    src0 = delay_source(np.full(n_tot, n * DT), DT)
+    core0 = _core_out(LinkFault("delay", Step(0.0, 1.0), DT, delay_s=n * DT), x)
+    assert np.array_equal(x[src0], core0)
+
+
+def test_delay_end_delivers_the_newest_sample_and_drops_those_in_flight():
+    v = np.zeros(200)
+    v[50:120] = 10 * DT
+    src = delay_source(v, DT)
+    assert src[119] == 109 and np.array_equal(src[120:], np.arange(120, 200))
+    assert np.all(np.diff(src) >= 0)  # never goes back to an older sample
+
+
+def test_dropout_equals_core_linkfault_draw_for_draw():
+    n_tot, p = 600, 0.4
+    x = np.random.default_rng(1).normal(size=n_tot)
+    win = (np.arange(n_tot) >= 120) & (np.arange(n_tot) < 480)
+    src = dropout_source(np.where(win, p, 0.0), np.random.default_rng(77).random(n_tot))
+    core = LinkFault("dropout", Step(120 * DT - 1e-9, 1.0, end_s=480 * DT - 1e-9), DT, probability=p, seed=77)
+    assert np.array_equal(x[src], _core_out(core, x))
+    held = src != np.arange(n_tot)
+    assert 0.3 < held[win].mean() < 0.5 and not held[~win].any()
+
+
+def test_dropout_probability_one_holds_and_zero_passes():
+    u = np.random.default_rng(2).random(100)
+    assert np.all(dropout_source(np.where(np.arange(100) >= 30, 1.0, 0.0), u)[30:] == 29)
+    assert np.array_equal(dropout_source(np.ones(100), u), np.zeros(100, dtype=int))  # the first gets through
+    assert np.array_equal(dropout_source(np.zeros(100), u), np.arange(100))
+
+
+def test_links_in_series_compose_and_clearing_keeps_the_past():
+    d = delay_source(np.where(np.arange(300) >= 40, 5 * DT, 0.0), DT)
+    q = dropout_source(np.where(np.arange(300) >= 60, 0.5, 0.0), np.random.default_rng(3).random(300))
+    both = compose_sources(d, q)
+    assert np.array_equal(both, d[q]) and np.all(both <= np.arange(300))
+    bank = LinkBank(("a", "b"), 299, DT)
+    bank.add("a", "delay", [0], np.where(np.arange(300) >= 40, 5 * DT, 0.0), np.random.default_rng(0),
+             label="x", runtime=True)
+    before = bank.source()
+    assert bank.clear_runtime(100, "a") == ["a"]
+    after = bank.source()
+    assert np.array_equal(after[:100], before[:100]) and np.array_equal(after[100:, 0], np.arange(100, 300))
+    assert np.array_equal(after[:, 1], np.arange(300))  # the other link untouched
+    with pytest.raises(ValueError, match="delay must be >= 0"):
+        bank.add("b", "delay", [1], np.full(300, -0.1), np.random.default_rng(0), label="y")
+
+
+# ---------------------------------------------------------------- JSBSim flights
+
+def _scen(faults, duration=5.0, seed=3, noise=None, accel="ideal"):
+    sensors = {"angular_accel": accel}
+    if noise:
+        sensors["noise"] = noise
+    return validate_scenario({
+        "name": "link", "plant": "yf22", "duration_s": duration, "seed": seed, "controllers": ["ndi"],
+        "limits": {"aileron_deg": 25, "stabilator_deg": 25, "rudder_deg": 30, "rate_dps": 250},
+        "sensors": sensors,
+        "commands": {"mu_deg": [{"type": "doublet", "start_s": 0.5, "amplitude": 15, "width_s": 2}],
+                     "beta_deg": [{"type": "doublet", "start_s": 1.5, "amplitude": 2, "width_s": 2}]},
+        "faults": list(faults)})
+
+
+def _arrays(r, fmt):
+    return np.stack([r.signals[fmt.format(s)] for s in SURFACES], 1) * D2R
+
+
+def _model_positions(rx, pos0, lim):
+    """The surface positions JSBSim's actuator gives for the commands ``rx`` (the onboard model
+    reproduces it to 1e-9, tests/flight/test_jsbsim_loop.py): position at step k after rx[0..k-1]."""
+    data = load_airframe_data()
+    act = ActuatorModel(data.actuator_tau_s, data.actuator_delay_s, DT, 6, -lim, lim, pos0, 250 * D2R)
+    return np.array([pos0] + [act.step(u) for u in rx[:-1]])
+
+
+LIM = np.array([25, 25, 25, 25, 30, 30]) * D2R
+
+
+def _delayed(cmd, cols, k0, n):
+    rx = cmd.copy()
+    for k in range(k0, len(cmd)):
+        rx[k, cols] = cmd[k0 - 1, cols] if k < k0 + n else cmd[k - n, cols]
+    return rx
+
+
+@pytest.mark.jsbsim
+def test_rudder_command_delay_lags_the_surfaces_by_exactly_round_delay_over_dt():
+    from aftc_flight.flight import runner
+
+    sc = _scen([{"channel": "rudder", "mode": "delay", "shape": {"type": "step", "start_s": 1.0, "amplitude_s": 0.2}}])
+    r = runner.run(sc, "ndi")
+    assert r.status == "ok", r.message
+    n, k0 = round(0.2 / DT), round(1.0 / DT)
+    cmd, pos = _arrays(r, "surf_cmd_{}_deg"), _arrays(r, "surf_pos_{}_deg")
+    err = {m: np.max(np.abs(_model_positions(_delayed(cmd, [4, 5], k0, m), pos[0], LIM) - pos)[:, 4:])
+           for m in (n - 1, n, n + 1)}
+    assert err[n] < 1e-9 and err[n - 1] > 1e-3 and err[n + 1] > 1e-3, err
+    healthy = _model_positions(cmd, pos[0], LIM)  # the other surfaces get the command as sent
+    assert np.max(np.abs(healthy - pos)[:, :4]) < 1e-9
+    ft = r.signals["fault_true_rudder_deg"]
+    assert np.all(ft[:k0] == 0.0) and np.max(np.abs(ft[k0:])) > 0.5
+    assert np.all(r.signals["fault_true_aileron_deg"] == 0.0) and np.all(r.signals["fault_true_elevator_deg"] == 0.0)
+    assert [(e.kind, e.channel) for e in r.events] == [("fault_onset", "rudder")]
+
+
+@pytest.mark.jsbsim
+def test_aileron_command_dropout_p1_holds_the_last_command_and_p0_is_no_fault():
+    from aftc_flight.flight import runner
+
+    k0 = round(1.0 / DT)
+    sc1 = _scen([{"channel": "aileron", "mode": "dropout",
+                  "shape": {"type": "step", "start_s": 1.0, "amplitude": 1.0, "end_s": 2.0}}], duration=3.0)
+    r = runner.run(sc1, "ndi")
+    assert r.status == "ok", r.message
+    cmd, pos = _arrays(r, "surf_cmd_{}_deg"), _arrays(r, "surf_pos_{}_deg")
+    rx = cmd.copy()
+    k1 = round(2.0 / DT)
+    rx[k0:k1, :2] = cmd[k0 - 1, :2]  # both ailerons hold the last command received
+    assert np.max(np.abs(_model_positions(rx, pos[0], LIM) - pos)) < 1e-9
+    assert np.ptp(cmd[k0:k1, 0]) > 1e-3  # the controller kept commanding
+    # p = 0 over the whole run: the link path is on (history, transmit) and changes nothing, bit for bit
+    ref = runner.run(_scen([], duration=3.0), "ndi")
+    for mode, ch in (("dropout", "aileron"), ("dropout", "q")):
+        r0 = runner.run(_scen([{"channel": ch, "mode": mode, "shape": {"type": "step", "start_s": 0.0,
+                                                                          "amplitude": 0.0}}], duration=3.0), "ndi")
+        assert set(r0.signals) == set(ref.signals)
+        for name, v in ref.signals.items():
+            assert np.array_equal(v, r0.signals[name], equal_nan=True), (ch, name)
+
+
+@pytest.mark.jsbsim
+def test_q_measurement_delay_shifts_the_measured_q_by_the_delay_and_leaves_the_truth():
+    from aftc_flight.flight import runner
+
+    sc = _scen([{"channel": "q", "mode": "delay", "shape": {"type": "step", "start_s": 1.0, "amplitude_s": 0.1}}],
+               duration=3.0)
+    r = runner.run(sc, "ndi")
+    assert r.status == "ok", r.message
+    n, k0 = round(0.1 / DT), round(1.0 / DT)
+    q, tq = r.signals["q_dps"], r.signals["true_q_dps"]
+    assert np.array_equal(q[:k0], tq[:k0])                  # noise-free sensors: measured = truth before
+    assert np.all(q[k0:k0 + n] == tq[k0 - 1])               # held until the first delayed sample arrives
+    assert np.array_equal(q[k0 + n:], tq[k0:-n])            # then exactly n steps late
+    assert np.allclose(r.signals["sensor_fault_q_dps"], q - tq, atol=1e-9)
+    assert np.max(np.abs(r.signals["sensor_fault_q_dps"])) > 0.1
+    assert np.array_equal(r.signals["p_dps"], r.signals["true_p_dps"])  # other channels untouched
+    assert np.all(r.signals["sensor_fault_p_dps"] == 0.0)
+
+
+@pytest.mark.jsbsim
+def test_measurement_dropout_is_deterministic_for_a_seed_and_reaches_the_filtered_acceleration():
+    from aftc_flight.flight import runner
+
+    f = [{"channel": "q", "mode": "dropout", "shape": {"type": "step", "start_s": 0.5, "amplitude": 0.5}}]
+    noise = {"q_dps": 0.3}
+    a = runner.run(_scen(f, duration=2.0, noise=noise, accel="filtered_gyro"), "ndi")
+    b = runner.run(_scen(f, duration=2.0, noise=noise, accel="filtered_gyro"), "ndi")
+    c = runner.run(_scen(f, duration=2.0, noise=noise, accel="filtered_gyro", seed=4), "ndi")
+    for name in a.signals:
+        assert np.array_equal(a.signals[name], b.signals[name], equal_nan=True), name
+    held = lambda r: np.diff(r.signals["q_dps"]) == 0.0  # noisy q: repeats only when a sample is lost
+    k0 = round(0.5 / DT)
+    assert not held(a)[:k0 - 1].any() and 0.35 < held(a)[k0:].mean() < 0.65
+    assert not np.array_equal(held(a), held(c))
+    ref = runner.run(_scen([], duration=2.0, noise=noise, accel="filtered_gyro"), "ndi")
+    assert np.array_equal(a.signals["qdot_dps2"][:k0], ref.signals["qdot_dps2"][:k0])
+    assert not np.array_equal(a.signals["qdot_dps2"], ref.signals["qdot_dps2"])
+
+
+class _Injector:
+    def __init__(self, plan):
+        self.plan = sorted(plan, key=lambda x: x[0])
+
+    def start(self, meta):
+        pass
+
+    def step(self, t_s, values):
+        pass
+
+    def event(self, ev):
+        pass
+
+    def finish(self, res):
+        pass
+
+    def poll_injections(self, t_s):
+        out = []
+        while self.plan and self.plan[0][0] <= t_s + 1e-9:
+            out.append(self.plan.pop(0)[1])
+        return out
+
+
+@pytest.mark.jsbsim
+def test_runtime_link_injections_fly_and_clear():
+    from aftc_flight.flight import runner
+
+    t0, t1 = 1.0, 2.0
+    k0, k1, n = round(t0 / DT), round(t1 / DT), round(0.2 / DT)
+    inj = _Injector([(t0, InjectedFault("rudder", "delay", 0.2)), (t0, InjectedFault("q", "dropout", 1.0)),
+                     (t1, InjectedFault(None, "clear", clear=True)),
+                     (t1, InjectedFault("aileron", "delay", 0.001))])
+    r = runner.run(_scen([], duration=3.0), "ndi", sinks=[inj])
+    assert r.status == "ok", r.message
+    cmd, pos = _arrays(r, "surf_cmd_{}_deg"), _arrays(r, "surf_pos_{}_deg")
+    rx = _delayed(cmd, [4, 5], k0, n)
+    rx[k1:, 4:] = cmd[k1:, 4:]  # cleared: the newest command at once
+    assert np.max(np.abs(_model_positions(rx, pos[0], LIM) - pos)) < 1e-9
+    q, tq = r.signals["q_dps"], r.signals["true_q_dps"]
+    # the measurement at the injection step was taken before it arrived: held from the next one
+    assert np.array_equal(q[:k0 + 1], tq[:k0 + 1]) and np.all(q[k0 + 1:k1 + 1] == tq[k0])
+    assert np.array_equal(q[k1 + 1:], tq[k1 + 1:])
+    kinds = [(e.kind, e.channel) for e in r.events]
+    assert ("fault_onset", "rudder") in kinds and ("fault_onset", "q") in kinds
+    assert ("fault_end", "rudder") in kinds and ("fault_end", "q") in kinds
+    assert any(e.kind == "status" and "shorter than half a step" in e.text for e in r.events)
+
+
+def test_mavlink_delayed_and_intermittent_are_declined_with_a_reason():
+    """The telemetry part's MAV_CMD_INJECT_FAILURE mapping does not (yet) map DELAYED/INTERMITTENT onto
+    the link modes the runner flies: the ground station gets UNSUPPORTED, and nothing is injected."""
+    from aftc_flight.telemetry.mavlink_inject import (FAILURE_UNIT_SENSOR_GYRO, FAILURE_UNIT_SYSTEM_SERVO,
+                                                      MAV_RESULT_UNSUPPORTED, InjectionSettings,
+                                                      map_inject_failure)
+
+    for unit, ft in ((FAILURE_UNIT_SYSTEM_SERVO, 6), (FAILURE_UNIT_SYSTEM_SERVO, 7), (FAILURE_UNIT_SENSOR_GYRO, 6),
+                     (FAILURE_UNIT_SENSOR_GYRO, 7)):
+        d = map_inject_failure(unit, ft, 1, servo_channels=SURFACES, sensor_channels=("p", "q", "r"),
+                               settings=InjectionSettings())
+        assert d.result == MAV_RESULT_UNSUPPORTED and d.faults == ()
+        assert ("delayed" if ft == 6 else "intermittent") in d.text and "unsupported" in d.text
+
+
+def test_shipped_link_scenarios_validate_and_pass_the_preflight_hook():
+    from aftc_flight import cli
+    from aftc_flight.flight import runner
+    from aftc_flight.scenario import load_scenario
+
+    paths = [ROOT / "scenarios/realistic/rudder_command_delay.yaml", ROOT / "scenarios/realistic/q_sensor_dropout.yaml"]
+    assert cli.main(["validate", *map(str, paths)]) == 0
+    for p in paths:
+        sc = load_scenario(str(p))
+        assert runner.check_scenario(sc) == [] and any(f.kind == "link" for f in sc.faults)
