@@ -1,0 +1,245 @@
+"""The compiled engines (numba kernels) against the Python reference loops of both runners.
+
+Every shipped PEMFC/LFC scenario and controller, plus noisy, faulted and diverging variants: all
+signals within 1e-9 of their scale, the same Event objects in the same order, the same metrics, the
+same rows and events to the sinks, the same progress calls; the kernel building blocks against the
+core classes on seeded random inputs. (Measured: the engines agree bit for bit on all of them.)
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from aftc_flight.core import TRACKING_Q, Detector, FaultAnalyzer, NNASBank, NNASConfig
+from aftc_flight.runtime import STATUS_DIVERGED, STATUS_OK
+from aftc_flight.scenario.model import load_scenario, validate_scenario
+from pemfc_lfc import lfc_runner, pemfc_runner
+from pemfc_lfc._common import persistence_samples
+
+ROOT = Path(__file__).resolve().parents[2] / "scenarios"
+SHIPPED = ([("pemfc", p, c) for p in sorted((ROOT / "pemfc").glob("*.yaml")) for c in ("fbl", "active-ftc")]
+           + [("lfc", p, c) for p in sorted((ROOT / "lfc").glob("*.yaml")) for c in ("lqr", "resilient")])
+RUNNERS = {"pemfc": pemfc_runner, "lfc": lfc_runner}
+
+
+def _close(a, b, rel=1e-9, path="metrics"):
+    """Recursive equality of metrics: floats to ``rel`` of their size (NaN == NaN), the rest exactly."""
+    if isinstance(a, dict):
+        assert isinstance(b, dict) and set(a) == set(b), path
+        for k in a:
+            _close(a[k], b[k], rel, f"{path}.{k}")
+    elif isinstance(a, (list, tuple)):
+        assert isinstance(b, (list, tuple)) and len(a) == len(b), path
+        for i, (x, y) in enumerate(zip(a, b)):
+            _close(x, y, rel, f"{path}[{i}]")
+    elif isinstance(a, float) and not isinstance(a, bool):
+        assert isinstance(b, float), path
+        assert (math.isnan(a) and math.isnan(b)) or abs(a - b) <= rel * max(1.0, abs(a)), (path, a, b)
+    else:
+        assert a == b, (path, a, b)
+
+
+def assert_same_run(py, cp):
+    """The two engines' results agree (signals to 1e-9 of their scale, events and metrics)."""
+    assert cp.status == py.status and cp.status_time_s == py.status_time_s and cp.message == py.message
+    assert np.array_equal(cp.time_s, py.time_s)
+    assert set(cp.signals) == set(py.signals)
+    for name, ref in py.signals.items():
+        scale = max(1.0, float(np.max(np.abs(ref)))) if ref.size else 1.0
+        assert np.max(np.abs(cp.signals[name] - ref), initial=0.0) <= 1e-9 * scale, name
+    assert cp.events == py.events
+    _close(py.metrics, cp.metrics)
+
+
+class Tape:
+    """A sink that records every call (to compare what the sinks see under both engines)."""
+
+    def __init__(self):
+        self.calls, self.meta = [], None
+
+    def start(self, meta):
+        self.meta = meta
+
+    def step(self, t_s, values):
+        self.calls.append(("step", t_s, tuple(values.values())))
+
+    def event(self, ev):
+        self.calls.append(("event", ev))
+
+    def finish(self, result):
+        self.calls.append(("finish", result.status))
+
+
+@pytest.mark.parametrize("plant,path,controller", SHIPPED, ids=lambda v: getattr(v, "stem", v))
+def test_compiled_equals_python_on_every_shipped_scenario(plant, path, controller):
+    sc = load_scenario(path)
+    runner = RUNNERS[plant]
+    tp, tc = Tape(), Tape()
+    py = runner.run(sc, controller, seed=sc.seed, engine="python", sinks=[tp])
+    cp = runner.run(sc, controller, seed=sc.seed, sinks=[tc])  # compiled is the default
+    assert tp.meta.extra["engine"] == "python" and tc.meta.extra["engine"] == "compiled"
+    assert tc.meta.extra["engine_fallback"] is None
+    assert_same_run(py, cp)
+    assert tc.calls == tp.calls  # same rows, same events, same order, to the sinks
+    # without sinks (one kernel call for the whole run): the same numbers again
+    assert_same_run(py, runner.run(sc, controller, seed=sc.seed))
+
+
+def _pemfc_cfg(name="valve_faults_h2_failure.yaml", **changes):
+    sc = load_scenario(ROOT / "pemfc" / name)
+    return sc, dataclasses.replace(pemfc_runner.config_from_scenario(sc, sc.seed), **changes)
+
+
+def test_pemfc_noisy_sensors_and_the_switch_over_agree():
+    """Scenario 2 with 1e-3 atm noise on both pressures (low-passed FD residual, pre-drawn noise)."""
+    sc, cfg = _pemfc_cfg()
+    cfg = dataclasses.replace(cfg, noise_sigma_atm=np.array([1e-3, 1e-3]), bias_atm=np.array([2e-4, -1e-4]),
+                              fdi=dataclasses.replace(cfg.fdi, residual_tau_s=pemfc_runner.NOISY_RESIDUAL_TAU_S))
+    for controller in ("fbl", "active-ftc"):
+        py = pemfc_runner.simulate(cfg, controller, seed=sc.seed)
+        cp = pemfc_runner.simulate_compiled(cfg, controller, seed=sc.seed)
+        assert_same_run(py, cp)
+    assert cp.metrics["failures"] and cp.metrics["failures"][0]["channel"] == "u_h2"
+
+
+@pytest.mark.parametrize("mode,amplitude", [("stuck", 1.0), ("float", 1.0), ("loss_of_effectiveness", 0.6),
+                                            ("hardover", 0.05)])
+def test_pemfc_latching_valve_faults_and_sensor_faults_agree(mode, amplitude):
+    """Latching actuator modes (onset latch, redundant switch) and additive sensor faults."""
+    from aftc_flight.core import Square, Step
+
+    sc, cfg = _pemfc_cfg("valve_step_faults.yaml")
+    limit = amplitude if mode == "hardover" else None
+    act = cfg.actuator_faults + ((1, mode, Step(start_s=6.0, amplitude=amplitude, end_s=12.0), limit),)
+    sens = ((0, "bias", Step(start_s=3.0, amplitude=0.01), 0), (1, "fdi", Square(start_s=9.0, amplitude=0.004, period_s=2.0), 0))
+    cfg = dataclasses.replace(cfg, actuator_faults=act, sensor_faults=sens)
+    assert pemfc_runner.compiled_unsupported(cfg) is None
+    for controller in ("fbl", "active-ftc"):
+        assert_same_run(pemfc_runner.simulate(cfg, controller, seed=sc.seed),
+                        pemfc_runner.simulate_compiled(cfg, controller, seed=sc.seed))
+
+
+def test_pemfc_divergence_agrees():
+    from pemfc_lfc.pemfc_model import PEMFCParams
+
+    sc, cfg = _pemfc_cfg("valve_step_faults.yaml")
+    cfg = dataclasses.replace(cfg, params=dataclasses.replace(PEMFCParams(), drag_fraction=1.0, flow_h2_full_molps=2.0,
+                                                              flow_air_full_molps=1.0))
+    seen_py, seen_cp = [], []
+    py = pemfc_runner.simulate(cfg, "fbl", seed=sc.seed, progress=seen_py.append)
+    cp = pemfc_runner.simulate_compiled(cfg, "fbl", seed=sc.seed, progress=seen_cp.append)
+    assert py.status == STATUS_DIVERGED
+    assert_same_run(py, cp)
+    assert seen_cp == seen_py
+
+
+def test_lfc_noise_bias_drift_initial_state_and_progress_agree():
+    from aftc_flight.core import Ramp
+
+    sc = load_scenario(ROOT / "lfc" / "attack_square.yaml")
+    cfg = lfc_runner.config_from_scenario(sc, sc.seed)
+    sigma = np.full(10, 0.005)
+    cfg = dataclasses.replace(cfg, noise_sigma_pu=sigma, bias_pu=np.linspace(0.0, 0.01, 10),
+                              x0=np.linspace(-0.01, 0.01, 10),
+                              sensor_faults=cfg.sensor_faults + ((5, "drift", Ramp(start_s=6.0, duration_s=4.0, amplitude=0.5), 0),))
+    for controller in ("lqr", "resilient"):
+        seen_py, seen_cp = [], []
+        py = lfc_runner.simulate(cfg, controller, seed=7, progress=seen_py.append)
+        cp = lfc_runner.simulate_compiled(cfg, controller, seed=7, progress=seen_cp.append)
+        assert py.status == STATUS_OK
+        assert_same_run(py, cp)
+        assert seen_cp == seen_py and len(seen_cp) == 201
+
+
+def test_lfc_divergence_agrees():
+    sc = validate_scenario({"name": "big", "plant": "lfc", "duration_s": 5.0, "seed": 1,
+                            "faults": [{"channel": "x3", "mode": "fdi",
+                                        "shape": {"type": "step", "start_s": 1.0, "amplitude": 1e5}}]})
+    py = lfc_runner.run(sc, "lqr", seed=1, engine="python")
+    cp = lfc_runner.run(sc, "lqr", seed=1)
+    assert py.status == STATUS_DIVERGED
+    assert_same_run(py, cp)
+
+
+def test_fallbacks_are_recorded_and_unknown_engine_is_refused():
+    class Poller(Tape):
+        def poll_injections(self, t_s):
+            return []
+
+    sc = validate_scenario({"name": "p", "plant": "lfc", "duration_s": 0.5, "seed": 1})
+    tape = Poller()
+    lfc_runner.run(sc, "lqr", seed=1, sinks=[tape])
+    assert tape.meta.extra["engine"] == "python" and "poll" in tape.meta.extra["engine_fallback"]
+    noisy = validate_scenario({"name": "n", "plant": "pemfc", "duration_s": 0.5, "seed": 1,
+                               "faults": [{"channel": "p_h2", "mode": "noise",
+                                           "shape": {"type": "step", "start_s": 0.1, "amplitude": 0.001}}]})
+    tape = Tape()
+    pemfc_runner.run(noisy, "fbl", seed=1, sinks=[tape])
+    assert tape.meta.extra["engine"] == "python" and "noise" in tape.meta.extra["engine_fallback"]
+    for runner, ctrl in ((lfc_runner, "lqr"), (pemfc_runner, "fbl")):
+        with pytest.raises(ValueError, match="unknown engine 'fast'; known: compiled, python"):
+            runner.run(sc if runner is lfc_runner else noisy, ctrl, seed=1, engine="fast")
+
+
+# ------------------------------------------------------------------ kernel blocks vs the core classes
+
+
+def test_nnas_kernel_equals_the_core_bank_with_held_non_finite_samples():
+    from pemfc_lfc.fdi_kernel import nnas_update
+
+    rng = np.random.default_rng(11)
+    for cfg in (NNASConfig(m=1, n=1, theta0=(2.0, 0.5, 0.5), Q=TRACKING_Q, r_floor=2e-5),
+                NNASConfig(m=1, n=1, P0=15.0, R0=2e-5, theta0=(2.0, 2.0, 2.0), r_floor=2e-5)):
+        bank = NNASBank([cfg, cfg])
+        st = np.array(bank.snapshot().channels, dtype=float)
+        t = np.arange(3000) * 0.01
+        r = np.column_stack([0.5 * (t > 5) + 0.01 * rng.standard_normal(t.size),
+                             np.sin(2 * np.pi * t) * (t > 3) + 0.005 * rng.standard_normal(t.size)])
+        r[1000, 0] = np.nan
+        r[1500, 1] = np.inf
+        for k in range(t.size):
+            ref = bank.step_estimates(r[k].tolist())
+            for j in range(2):
+                ok, m = nnas_update(st[j], r[k, j], cfg.eta, cfg.r_floor)
+                assert ok == math.isfinite(r[k, j])
+                assert m == ref[j], (k, j)
+        assert np.array_equal(st, np.array(bank.snapshot().channels, dtype=float))
+
+
+def test_detector_and_analyzer_kernels_equal_the_core_classes():
+    from pemfc_lfc.fdi_kernel import analyzer_step, detector_step
+
+    rng = np.random.default_rng(5)
+    dt = 0.01
+    th = np.array([0.3, 0.1, 0.2])
+    det = Detector(th, 0.05, 0.5, dt)
+    an = FaultAnalyzer(0.1, 0.2, dt)
+    need = persistence_samples(det.persistence_s, dt)
+    an_need = int(persistence_samples(an.confirmation_s, dt)[0])
+    alarm, count, run_start = np.zeros(3), np.zeros(3, dtype=np.int64), np.full(3, np.nan)
+    an_count, since, failed = np.zeros(1, dtype=np.int64), np.full(1, np.nan), np.zeros(1)
+    chg, ons, dec = np.zeros(3, dtype=np.int8), np.zeros(3), np.zeros(1, dtype=np.int8)
+    est = np.cumsum(rng.standard_normal((4000, 3)) * 0.02, axis=0) * (rng.random((4000, 1)) > 0.01)
+    n_changes = 0
+    for k in range(est.shape[0]):
+        t = k * dt
+        al = det.step(t, est[k])
+        assert detector_step(t, est[k], th, det.clear_levels, need, alarm, count, run_start, chg, ons) == -1
+        assert np.array_equal(alarm.astype(bool), al)
+        expect = {i: kind for i, kind, _ in det.changes}
+        for i in range(3):
+            assert chg[i] == {"detection": 1, "clear": 2}.get(expect.get(i), 0)
+            if chg[i] == 1:
+                rec = [r for r in det.records if r.channel == i and r.detection_s == t][-1]
+                assert ons[i] == rec.onset_s
+        n_changes += len(expect)
+        rho = est[k, :1] - 0.05
+        fl = an.step(t, al[:1], rho)
+        assert analyzer_step(t, alarm[:1], rho, an.tolerance, an_need, an_count, since, failed, dec) == -1
+        assert np.array_equal(failed.astype(bool), fl)
+    assert n_changes > 20 and failed[0] == 1.0 and since[0] == an.records[0].suspected_since_s
