@@ -1,0 +1,432 @@
+"""The compiled YF-22 closed loop: the same flights as :func:`aftc_flight.flight.runner.run`, faster.
+
+``run(scenario, controller, *, seed=None, sinks=(), should_stop=..., progress=None, fdm=None)`` has the
+runner's contract and returns the same :class:`~aftc_flight.runtime.RunResult` (signals to rounding,
+same events, statuses and :class:`~aftc_flight.runtime.RunMeta`; ``RunResult.engine == "compiled"``,
+``RunMeta.extra["engine"] == "compiled"``). :func:`covers` says whether it does for a given scenario,
+controller and sinks (None) or why not (a one-line reason).
+
+Per JSBSim frame, Python does only: ``FGFDMExec.run()``, the cached property reads of
+:data:`~aftc_flight.fast.sensor_kernel.RAW_PROPS` and the six surface positions, one numba call (truth,
+status checks, sensor model, guidance look-up, controller, scripted faults, healthy actuator model,
+record row; :mod:`.loop_kernel`), and the writes of the six surface commands and the throttle (plus
+the fault properties on the steps where they change). Set-up (JSBSim trim, controller construction and
+reset, the first measurement, fault shapes, guidance plan) and the end (metrics, RunResult) are the
+reference runner's own code, so they cannot drift apart.
+
+Random numbers: the sensor model's Generator makes the first measurement in Python; the rest of the
+run's draws are taken in one block in the reference's order (:mod:`.sensor_kernel`).
+
+Controllers: ``ndi`` runs :func:`~aftc_flight.fast.ndi_kernel.ndi_step` inside the step kernel;
+``active-ftc`` runs the active-FTC kernel when :mod:`aftc_flight.fast.ftc_kernel` provides it; any other
+controller (or ``python_controller=True``) runs its Python class between two compiled halves of the
+step (exact, but only the loop's own parts are faster).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from typing import Callable, Sequence
+
+import numpy as np
+
+from ..runtime import (STATUS_CRASHED, STATUS_DIVERGED, STATUS_ERROR, STATUS_INTERRUPTED, STATUS_OK,
+                       Event, RunMeta, RunResult)
+from . import layout as L
+from . import loop_kernel as K
+from . import sensor_kernel as SK
+
+ENGINE = "compiled"
+#: controllers whose control law runs inside the step kernel
+COMPILED_CONTROLLERS = ("ndi", "active-ftc")
+
+
+def _ftc_module():
+    """The active-FTC kernel module, or None while it is not there."""
+    try:
+        from . import ftc_kernel
+    except ImportError:
+        return None
+    return ftc_kernel if hasattr(ftc_kernel, "active_ftc_step") else None
+
+
+def covers(scenario, controller: str, sinks: Sequence = (), *, python_controller: bool = False) -> str | None:
+    """None when :func:`run` flies this combination exactly as :func:`aftc_flight.flight.runner.run`
+    does (to rounding), else the reason as one line.
+
+    Refused: other plants, link faults and unsupported modes (the reference returns an error result),
+    sensor faults (the sensor-fault modes are not compiled), sinks that poll run-time injections, a
+    controller without a compiled kernel (unless ``python_controller``), and a step-record layout that
+    differs from the kernels' (``runner.signal_names()`` changed).
+    """
+    from ..controllers import CONTROLLERS
+    from ..flight import runner
+    from ..flight.faults import unsupported_faults
+
+    if getattr(scenario, "plant", "yf22") != "yf22":
+        return f"plant {scenario.plant} has no compiled loop"
+    if controller not in CONTROLLERS:
+        return f"unknown controller {controller!r}"
+    if not python_controller:
+        if controller not in COMPILED_CONTROLLERS:
+            return f"controller {controller} has no compiled kernel"
+        if controller == "active-ftc" and _ftc_module() is None:
+            return "controller active-ftc has no compiled kernel (aftc_flight.fast.ftc_kernel missing)"
+    if unsupported_faults(scenario.faults):
+        return "link faults (delay, dropout) or unsupported fault modes"
+    if any(getattr(f, "kind", None) == "sensor" for f in scenario.faults):
+        return "sensor faults (not compiled)"
+    if any(hasattr(s, "poll_injections") for s in sinks):
+        return "run-time injection sinks (poll_injections)"
+    if tuple(runner.signal_names()) != K.REC_NAMES:
+        return "the runner's step-record names differ from the compiled record layout"
+    return None
+
+
+# ------------------------------------------------------------------ packing of the reference objects
+def _pack_injector(injector, limits, dt_s):
+    """``(ip, ist, fi, fv)`` of a freshly built :class:`~aftc_flight.flight.faults.FaultInjector`."""
+    from ..flight.runner import _T_PINV
+
+    act = injector.act
+    frames = int(act.frames)
+    ip = np.zeros(K.N_IP)
+    ip[K.IP_B0], ip[K.IP_B1], ip[K.IP_A1] = act._b0, act._b1, act._a1
+    if act.max_step is not None:
+        ip[K.IP_MAXSTEP], ip[K.IP_HAS_RATE] = act.max_step, 1.0
+    ip[K.IP_FRAMES] = frames
+    ip[K.IP_LO:K.IP_LO + 6] = act._lo
+    ip[K.IP_HI:K.IP_HI + 6] = act._hi
+    ip[K.IP_NMIN:K.IP_NMIN + 6] = limits[0]
+    ip[K.IP_NMAX:K.IP_NMAX + 6] = limits[1]
+    ip[K.IP_TPINV:K.IP_TPINV + 18] = np.asarray(_T_PINV, dtype=float).ravel()
+    ist = np.zeros(K.IS_BUF + 6 * max(frames, 1))
+    ist[K.IS_Z:K.IS_Z + 6] = act._z
+    ist[K.IS_PREV:K.IS_PREV + 6] = act._prev
+    ist[K.IS_BUF:] = np.asarray(act._buf, dtype=float).ravel()
+    ist[K.IS_IDX] = act._i
+    ist[K.IS_MPOS:K.IS_MPOS + 6] = injector._model_pos
+    ist[K.IS_MPREV:K.IS_MPREV + 6] = injector._model_prev
+    ist[K.IS_EFF:K.IS_EFF + 6] = injector._eff
+    ist[K.IS_BIAS:K.IS_BIAS + 6] = injector._bias
+    ist[K.IS_HELD:K.IS_HELD + 6] = [1.0 if h else 0.0 for h in injector._held]
+    ist[K.IS_ACT:K.IS_ACT + 6] = [1.0 if a else 0.0 for a in injector._active]
+    ist[K.IS_ACTPREV:K.IS_ACTPREV + 6] = [1.0 if a else 0.0 for a in injector._active_prev]
+    ist[K.IS_HOLDW:K.IS_HOLDW + 6] = math.nan
+    n_items = len(injector.items)
+    n_t = injector.t.shape[0]
+    fi = np.zeros((n_items, K.FI_COLS))
+    fv = np.zeros((n_items, n_t))
+    for m, it in enumerate(injector.items):
+        if it.mode not in K.MODE_CODES:
+            raise ValueError(f"compiled loop: actuator mode {it.mode!r} has no kernel")
+        fi[m, K.FI_MODE] = K.MODE_CODES[it.mode]
+        fi[m, K.FI_ONSET] = it.onset_s
+        fi[m, K.FI_END] = it.end_s
+        fi[m, K.FI_VEC:K.FI_VEC + 6] = it.vec
+        vals = np.asarray(it.values, dtype=float)
+        if vals.shape[0] != n_t:
+            raise ValueError("compiled loop: a fault's values do not cover the step grid")
+        fv[m] = vals
+    return ip, ist, fi, fv
+
+
+def _plan_table(plan) -> np.ndarray:
+    n = plan.t_s.shape[0]
+    tab = np.zeros((n, K.PLAN_COLS))
+    tab[:, L.C_X:L.C_X + 3] = plan.cmd_rad
+    tab[:, L.C_XDOT:L.C_XDOT + 3] = plan.cmd_dot_radps
+    tab[:, L.C_XDDOT:L.C_XDDOT + 3] = plan.cmd_ddot_radps2
+    tab[:, L.C_HAS_DDOT] = 1.0
+    tab[:, L.C_VT] = plan.vt_cmd_mps
+    tab[:, L.N_CMD:L.N_CMD + 3] = plan.pilot_rad * K.R2D  # as the runner's pilot_deg
+    return tab
+
+
+def _raw_getters(io):
+    plant = io.plant
+    from ..airframe import SURFACES
+
+    names = list(SK.RAW_PROPS) + [f"fcs/{s}/pos-rad" for s in SURFACES]
+    return [plant.node(n).get_double_value for n in names]
+
+
+# ------------------------------------------------------------------ run
+def run(scenario, controller: str, *, seed: int | None = None, sinks: Sequence = (),
+        should_stop: Callable[[], bool] = lambda: False, progress: Callable[[float], None] | None = None,
+        fdm=None, python_controller: bool = False) -> RunResult:
+    """Fly ``scenario`` with ``controller`` through the compiled loop (contract of
+    :func:`aftc_flight.flight.runner.run`; see the module docstring). A combination that
+    :func:`covers` refuses returns an ``error`` result with the reason (it is never flown differently)."""
+    from ..airframe.data import GANGED_TO_SURFACES, SURFACES
+    from ..controllers import CONTROLLERS
+    from ..controllers.allocation import AllocatorConfig
+    from ..controllers.defaults import DEFAULT_FDI
+    from ..flight import runner as R
+    from ..flight.faults import FaultInjector, sensor_faults
+    from ..flight.guidance import build_plan
+    from ..flight.metrics import flight_metrics
+    from ..flight.onboard import AirframeOnboard
+    from ..flight.plant import JSBSimIO
+    from ..flight.sensors import FAULT_CHANNELS, SensorModel
+
+    wall0 = time.perf_counter()
+    seed = scenario.seed if seed is None else int(seed)
+    dt = float(scenario.dt_s)
+    n_steps = int(round(scenario.duration_s / dt))
+    names = R.signal_names()
+    channels = R.CHANNELS
+
+    def fail(msg: str) -> RunResult:
+        return RunResult(scenario.name, "yf22", controller, STATUS_ERROR, 0.0, msg, 0.0,
+                         time.perf_counter() - wall0, np.zeros(0), {n: np.zeros(0) for n in names}, [], {},
+                         engine=ENGINE)
+
+    if controller not in CONTROLLERS:
+        return fail(f"unknown controller {controller!r}; known: {', '.join(CONTROLLERS)}")
+    refused = R.unsupported_faults(scenario.faults)
+    if refused:
+        return fail(f"faults[{refused[0][0]}]: {refused[0][1]}")
+    why = covers(scenario, controller, sinks, python_controller=True)
+    if why is not None:
+        return fail(f"compiled loop: {why}")
+    ftc = _ftc_module() if controller == "active-ftc" else None
+    if python_controller or controller not in COMPILED_CONTROLLERS or (controller == "active-ftc" and ftc is None):
+        kind = 0
+    else:
+        kind = 1 if controller == "ndi" else 2
+    # -- set-up: the reference runner's, line for line --
+    try:
+        io = JSBSimIO.attach(fdm) if fdm is not None else JSBSimIO.create(dt)
+        model = AirframeOnboard(control_effectiveness=scenario.model_error.control_effectiveness,
+                                 aero_moments=scenario.model_error.aero_moments,
+                                 inertia=scenario.model_error.inertia)
+        data = model.data
+        u_min, u_max, rate = R._limits(scenario, data)
+        rate = rate if rate is not None else data.rate_limit_dps * R.D2R
+        ini = scenario.initial
+        io.set_limits(u_min, u_max, rate)
+        io.start(ini.airspeed_mps, ini.altitude_m, ini.heading_rad, ini.latitude_rad, ini.longitude_rad,
+                 ini.trim)
+        io.set_environment(scenario.environment.turbulence, scenario.environment.wind_ned_mps, seed)
+        rng = np.random.default_rng(seed)
+        sensors = SensorModel(dt, dict(scenario.sensors.noise), dict(scenario.sensors.bias),
+                              scenario.sensors.angular_accel, rng, faults=sensor_faults(scenario.faults, seed))
+        alloc = AllocatorConfig(SURFACES, GANGED_TO_SURFACES, u_min, u_max, np.ones(len(SURFACES)))
+        ctrl = R.build_controller(controller, model, alloc, dt, sensors, data, scenario.detector, rate)
+        injector = FaultInjector(scenario.faults, io, dt, n_steps, seed, data, rate)
+    except (ValueError, RuntimeError) as e:
+        return fail(str(e).splitlines()[0])
+
+    truth0 = io.truth()
+    sensors.reset(truth0)
+    m0 = sensors.measure(truth0)
+    trim_surf = truth0.surf_pos_rad.copy()
+    trim = {"alpha_deg": truth0.x_out_rad[1] * R.R2D, "beta_deg": 0.0, "mu_deg": 0.0,
+            "vt_mps": truth0.vt_mps}
+
+    def profile(sig, t, trim_value):
+        if sig not in scenario.commands:
+            return np.full(np.shape(t), trim_value)
+        return scenario.command_values(sig, t, trim_value)
+
+    plan = build_plan(profile, scenario.duration_s, dt, trim)
+    ctrl.reset(m0, trim_surf, truth0.throttle)
+    thresholds_deg = {c: float(getattr(ctrl, "thresholds_rad", DEFAULT_FDI.thresholds_rad)[i] * R.R2D)
+                      for i, c in enumerate(channels)}
+    meta = RunMeta(scenario.name, "yf22", controller, dt, float(scenario.duration_s), names,
+                   fdi_channels=channels if controller == "active-ftc" else (),
+                   thresholds=thresholds_deg if controller == "active-ftc" else {},
+                   extra={"seed": seed, "controller_class": type(ctrl).__name__,
+                          "runtime_sensor_channels": FAULT_CHANNELS, "engine": ENGINE})
+
+    # -- compiled state --
+    sp, ss, n_draw = SK.pack_sensor_params(sensors)
+    noise = rng.standard_normal((n_steps + 1, n_draw)) if n_draw else np.zeros((n_steps + 1, 0))
+    pc = SK.pack_plant_constants(io.plant._origin)
+    tr = SK.truth_from_python(truth0, io._last)
+    raw = np.zeros(SK.N_RAW)
+    meas = np.zeros(L.N_MEAS)
+    cmd = np.zeros(L.N_CMD)
+    out = np.zeros(L.N_OUT)
+    ip, ist, fi, fv = _pack_injector(injector, (u_min, u_max), dt)
+    evb = np.zeros(1 + 2 * max(len(injector.items), 1), dtype=np.int64)
+    wr = np.zeros(K.N_WR)
+    tab = _plan_table(plan)
+    rec = np.empty((n_steps + 1, K.N_REC))
+    ctrl_args = ()
+    if kind == 1:
+        from .ndi_kernel import pack_ndi
+        pn, sn = pack_ndi(ctrl)
+        ctrl_args = (pn, sn)
+    elif kind == 2:
+        ctrl_args, ftc_events = ftc.loop_args(ctrl)  # noqa: F841  (wired when the FTC kernel lands)
+
+    for s in sinks:
+        s.start(meta)
+    block_mode = bool(sinks) and all(callable(getattr(s, "step_block", None)) for s in sinks)
+    sink_steps = [(s.step_row, True) if callable(getattr(s, "step_row", None)) else (s.step, False)
+                  for s in sinks]
+    map_sinks = not all(by_row for _, by_row in sink_steps)
+    diag_cols = [(k, K.REC_NAMES.index(k)) for k in names if k in ("p_cmd_dps", "q_cmd_dps", "r_cmd_dps")
+                 or k.startswith(("fault_est_", "alarm_", "failed_"))]
+    pop = getattr(ctrl, "pop_events", None) if kind == 0 else None
+    events: list[Event] = []
+    pending: list[Event] = []  # controller events not yet delivered to block sinks
+    labels = [(it.label, it.channel) for it in injector.items]
+
+    getters = _raw_getters(io)
+    plant = io.plant
+    cmd_set = [plant.node(f"fcs/{s}/cmd-rad").set_double_value for s in SURFACES]
+    c0, c1, c2, c3, c4, c5 = cmd_set
+    thr_set = plant.node("fcs/throttle-cmd-norm").set_double_value
+    fdm_run = io.fdm.run
+    step_ndi = K.step_ndi
+    pre = K.step_python_pre
+    post = K.post_step
+    t_grid = np.arange(n_steps + 1) * dt
+
+    status, msg, status_t = STATUS_OK, "completed", None
+    next_prog = 0.0
+    block0 = 0
+    next_block = 0.1
+    n_rec = 0
+    fresh = False
+    ok = True
+    for k in range(n_steps + 1):
+        t_s = k * dt
+        if kind == 1:
+            code = step_ndi(k, t_s, fresh, ok, raw, pc, tr, sp, ss, noise, meas, tab, cmd, out, pn, sn,
+                            ip, ist, fi, fv, evb, wr, rec)
+        else:
+            code = pre(k, fresh, ok, raw, pc, tr, sp, ss, noise, meas, tab, cmd)
+            if code == 0:
+                o = _python_controller_step(ctrl, meas, plan.at(k), out)
+                code = post(k, t_s, 0, tr, meas, tab, out, ip, ist, fi, fv, evb, wr, rec)
+                r = rec[k]
+                d = o.diagnostics
+                for key, j in diag_cols:
+                    r[j] = d.get(key, 0.0)
+        if code >= K.STOP_PLANT_DIVERGED:
+            status, msg, status_t = _stop_status(code, tr, (k - 1) * dt + dt, plant)
+            break
+        n_rec = k + 1
+        if code & (K.CODE_FAULT_WRITES | K.CODE_FAULT_EVENTS):
+            _fault_side_effects(code, io, wr, evb, labels, t_s, events)
+        if code & K.CODE_CTRL_NONFINITE:
+            status, msg, status_t = STATUS_DIVERGED, "non-finite controller output", t_s
+        wl = wr[0:7].tolist()
+        c0(wl[0])
+        c1(wl[1])
+        c2(wl[2])
+        c3(wl[3])
+        c4(wl[4])
+        c5(wl[5])
+        thr_set(wl[6])
+        new_ev = pop() if pop is not None else ()
+        if sinks:
+            if block_mode:
+                pending.extend(new_ev)
+                if t_s + 1e-9 >= next_block or status != STATUS_OK:
+                    _deliver_block(sinks, t_grid, rec, block0, k + 1, pending)
+                    block0 = k + 1
+                    next_block = t_s + 0.1
+            else:
+                row = rec[k].tolist()
+                vals = dict(zip(names, row)) if map_sinks else None
+                for fn, by_row in sink_steps:
+                    fn(t_s, row if by_row else vals)
+                for ev in new_ev:
+                    for s in sinks:
+                        s.event(ev)
+        events.extend(new_ev)
+        if status != STATUS_OK:
+            break
+        if progress is not None and t_s >= next_prog:
+            progress(t_s)
+            next_prog += 0.1
+        if should_stop():
+            status, msg, status_t = STATUS_INTERRUPTED, "interrupted", t_s
+            break
+        if k == n_steps:
+            break
+        ok = fdm_run()
+        raw[:] = [g() for g in getters]
+        fresh = True
+    if block_mode and block0 < n_rec:
+        _deliver_block(sinks, t_grid, rec, block0, n_rec, pending)
+    events.sort(key=lambda e: e.t_s)
+    t = t_grid[:n_rec].copy()
+    data_ = rec[:n_rec]
+    sig = {n: data_[:, i].copy() for i, n in enumerate(K.REC_NAMES)}
+    metrics = flight_metrics(t, sig, channels if controller == "active-ftc" else (), thresholds_deg, dt)
+    metrics["status"] = status
+    res = RunResult(scenario.name, "yf22", controller, status, status_t, msg, float(t[-1]) if t.size else 0.0,
+                    time.perf_counter() - wall0, t, sig, events, metrics, engine=ENGINE)
+    for s in sinks:
+        s.finish(res)
+    return res
+
+
+def _python_controller_step(ctrl, meas, cmd, out):
+    """The Python controller on the kernel's measurement (``Measured`` rebuilt from ``meas``)."""
+    from ..controllers.interface import Measured
+
+    m = meas.tolist()
+    mo = Measured(t_s=m[L.M_T], omega_radps=np.array(m[L.M_P:L.M_P + 3]),
+                  omega_dot_radps2=np.array(m[L.M_PDOT:L.M_PDOT + 3]),
+                  x_out_rad=np.array(m[L.M_BETA:L.M_BETA + 3]), phi_rad=m[L.M_PHI], theta_rad=m[L.M_THETA],
+                  psi_rad=m[L.M_PSI], gamma_rad=m[L.M_GAMMA], vt_mps=m[L.M_VT], alt_m=m[L.M_ALT],
+                  qbar_pa=m[L.M_QBAR], surf_pos_rad=np.array(m[L.M_SURF:L.M_SURF + L.N_SURF]),
+                  throttle=m[L.M_THROTTLE])
+    o = ctrl.step(mo, cmd)
+    out[L.O_SURF:L.O_SURF + L.N_SURF] = o.surf_cmd_rad
+    out[L.O_THROTTLE] = o.throttle_cmd
+    return o
+
+
+def _fault_side_effects(code, io, wr, evb, labels, t_s, events) -> None:
+    """Fault onset/end events and the fault-property writes of this step (through the plant's checked
+    setters, as the reference injector)."""
+    if code & K.CODE_FAULT_EVENTS:
+        for j in range(int(evb[0])):
+            m, kind = int(evb[1 + 2 * j]), int(evb[2 + 2 * j])
+            label, channel = labels[m]
+            if kind == 1:
+                events.append(Event(t_s, "fault_onset", label, channel, "warning"))
+            else:
+                events.append(Event(t_s, "fault_end", label, channel))
+    if code & K.CODE_FAULT_WRITES:
+        w = wr.tolist()
+        for i in range(L.N_SURF):
+            if w[K.W_FB + i]:
+                io.set_bias(i, w[K.W_BIAS + i])
+            if w[K.W_FE + i]:
+                io.set_effectiveness(i, w[K.W_EFF + i])
+            if w[K.W_FH + i]:
+                h = w[K.W_HOLD + i]
+                io.hold_at(i, None if math.isnan(h) else h)
+
+
+def _stop_status(code, tr, t_new, plant) -> tuple[str, str, float]:
+    """Status, message and time of a stop found after a JSBSim frame (the runner's wording; ``t_new``
+    is the runner's ``t_s + dt`` of the previous step)."""
+    t_jsb = float(tr[SK.T_T])
+    if code == K.STOP_PLANT_DIVERGED:
+        return STATUS_DIVERGED, f"non-finite state from JSBSim (non-finite state at t = {t_jsb:.3f} s)", t_new
+    if code == K.STOP_NONFINITE:
+        return STATUS_DIVERGED, f"non-finite state from JSBSim ({plant.status_text})", t_new
+    if code == K.STOP_CRASHED:
+        return STATUS_CRASHED, f"aircraft reached the ground at t = {t_new:.2f} s", t_new
+    return (STATUS_DIVERGED, f"loss of control at t = {t_new:.2f} s "
+            f"(alpha {tr[SK.T_ALPHA] * K.R2D:.0f} deg, beta {tr[SK.T_BETA] * K.R2D:.0f} deg)", t_new)
+
+
+def _deliver_block(sinks, t_grid, rec, k0, k1, pending) -> None:
+    for s in sinks:
+        s.step_block(t_grid[k0:k1], rec[k0:k1])
+    for ev in pending:
+        for s in sinks:
+            s.event(ev)
+    pending.clear()
