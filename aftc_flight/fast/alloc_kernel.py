@@ -107,6 +107,22 @@ def clip_float(y, lo, hi):
 
 
 @numba.njit(cache=True)
+def _inv3_t(a00, a01, a02, a10, a11, a12, a20, a21, a22):
+    """Adjugate inverse of ``allocation.inv3`` on scalars: ``(ok, (9 entries row-major))``."""
+    c00 = a11 * a22 - a12 * a21
+    c10 = a12 * a20 - a10 * a22
+    c20 = a10 * a21 - a11 * a20
+    det = a00 * c00 + a01 * c10 + a02 * c20
+    if det == 0.0:
+        z = 0.0
+        return False, (z, z, z, z, z, z, z, z, z)
+    d = 1.0 / det
+    return True, (c00 * d, (a02 * a21 - a01 * a22) * d, (a01 * a12 - a02 * a11) * d,
+                  c10 * d, (a00 * a22 - a02 * a20) * d, (a02 * a10 - a00 * a12) * d,
+                  c20 * d, (a01 * a20 - a00 * a21) * d, (a00 * a11 - a01 * a10) * d)
+
+
+@numba.njit(cache=True)
 def inv3(a, out):
     r"""Inverse of a 3×3 matrix by its adjugate, :math:`A^{-1} = \mathrm{adj}(A)/\det A` (``allocation.inv3``).
 
@@ -114,32 +130,11 @@ def inv3(a, out):
     True; returns False (``out`` untouched) when the determinant is exactly 0, where the Python
     function raises ``LinAlgError``.
     """
-    a00 = a[0, 0]
-    a01 = a[0, 1]
-    a02 = a[0, 2]
-    a10 = a[1, 0]
-    a11 = a[1, 1]
-    a12 = a[1, 2]
-    a20 = a[2, 0]
-    a21 = a[2, 1]
-    a22 = a[2, 2]
-    c00 = a11 * a22 - a12 * a21
-    c10 = a12 * a20 - a10 * a22
-    c20 = a10 * a21 - a11 * a20
-    det = a00 * c00 + a01 * c10 + a02 * c20
-    if det == 0.0:
-        return False
-    d = 1.0 / det
-    out[0, 0] = c00 * d
-    out[0, 1] = (a02 * a21 - a01 * a22) * d
-    out[0, 2] = (a01 * a12 - a02 * a11) * d
-    out[1, 0] = c10 * d
-    out[1, 1] = (a00 * a22 - a02 * a20) * d
-    out[1, 2] = (a02 * a10 - a00 * a12) * d
-    out[2, 0] = c20 * d
-    out[2, 1] = (a01 * a20 - a00 * a21) * d
-    out[2, 2] = (a00 * a11 - a01 * a10) * d
-    return True
+    ok, g = _inv3_t(a[0, 0], a[0, 1], a[0, 2], a[1, 0], a[1, 1], a[1, 2], a[2, 0], a[2, 1], a[2, 2])
+    if ok:
+        for k in range(9):
+            out[k // 3, k % 3] = g[k]
+    return ok
 
 
 @numba.njit(cache=True)
@@ -186,14 +181,19 @@ def ganging_of(pa):
 
 
 @numba.njit(cache=True)
+def _gin_entry(pa, b, i, j):
+    s = 0.0
+    for k in range(N_SURF):
+        s += b[i, k] * pa[PA_T + 3 * k + j]
+    return s
+
+
+@numba.njit(cache=True)
 def ganged_gin(pa, b, out):
     r""":math:`g_{in} = B T` (3×3), the seed's ganged control matrix of eq. (4.18), into ``out``."""
     for i in range(3):
         for j in range(3):
-            s = 0.0
-            for k in range(N_SURF):
-                s += b[i, k] * pa[PA_T + 3 * k + j]
-            out[i, j] = s
+            out[i, j] = _gin_entry(pa, b, i, j)
 
 
 # ------------------------------------------------------------------ solvers
@@ -349,6 +349,41 @@ def priority_wls(b, nu, u_min, u_max, w_axis, lam, free_in, u_pref, u_out):
 
 # ------------------------------------------------------------------ the Allocator's methods
 @numba.njit(cache=True)
+def _ganged_tail(pa, b, nu, ok, gi, v_out):
+    """Rest of ``Allocator.ganged_virtual`` once g_in^-1 is known (``ok`` False: singular)."""
+    if ok:
+        v0 = nu[0]
+        v1 = nu[1]
+        v2 = nu[2]
+        x0 = gi[0] * v0 + gi[1] * v1 + gi[2] * v2
+        x1 = gi[3] * v0 + gi[4] * v1 + gi[5] * v2
+        x2 = gi[6] * v0 + gi[7] * v1 + gi[8] * v2
+        v_out[0] = x0
+        v_out[1] = x1
+        v_out[2] = x2
+        if abs(x0) <= pa[PA_CHLIM] and abs(x1) <= pa[PA_CHLIM + 1] and abs(x2) <= pa[PA_CHLIM + 2]:
+            return
+    # a channel saturates (or g_in is singular): redistribute within the channel limits
+    g_in = np.empty((3, 3))
+    ganged_gin(pa, b, g_in)
+    lo = np.empty(3)
+    hi = np.empty(3)
+    for j in range(3):
+        hi[j] = pa[PA_CHLIM + j]
+        lo[j] = -hi[j]
+    redistributed_pinv(g_in, nu, lo, hi, np.ones(3), np.zeros(3), v_out)
+
+
+@numba.njit(cache=True)
+def _ganged_auto(pa, b, nu, v_out):
+    """``Allocator.ganged_virtual(b, nu)`` (g_in^-1 computed here)."""
+    ok, gi = _inv3_t(_gin_entry(pa, b, 0, 0), _gin_entry(pa, b, 0, 1), _gin_entry(pa, b, 0, 2),
+                     _gin_entry(pa, b, 1, 0), _gin_entry(pa, b, 1, 1), _gin_entry(pa, b, 1, 2),
+                     _gin_entry(pa, b, 2, 0), _gin_entry(pa, b, 2, 1), _gin_entry(pa, b, 2, 2))
+    _ganged_tail(pa, b, nu, ok, gi, v_out)
+
+
+@numba.njit(cache=True)
 def ganged_virtual(pa, b, nu, g_inv, inv_ok, v_out):
     r"""Channel deflections :math:`v = g_{in}^{-1}\nu` of seed eq. (4.23) within the channel limits
     (``Allocator.ganged_virtual``), redistributed when a channel saturates.
@@ -366,26 +401,12 @@ def ganged_virtual(pa, b, nu, g_inv, inv_ok, v_out):
         False: compute it here (the Python ``g_in_inv=None``).
     v_out : ndarray (3,)
     """
-    g_in = np.empty((3, 3))
-    gi = np.empty((3, 3))
-    ok = True
     if inv_ok:
-        gi[:, :] = g_inv
+        gi = (g_inv[0, 0], g_inv[0, 1], g_inv[0, 2], g_inv[1, 0], g_inv[1, 1], g_inv[1, 2],
+              g_inv[2, 0], g_inv[2, 1], g_inv[2, 2])
+        _ganged_tail(pa, b, nu, True, gi, v_out)
     else:
-        ganged_gin(pa, b, g_in)
-        ok = inv3(g_in, gi)
-    if ok:
-        mul3(gi, nu, v_out)
-        if (abs(v_out[0]) <= pa[PA_CHLIM] and abs(v_out[1]) <= pa[PA_CHLIM + 1]
-                and abs(v_out[2]) <= pa[PA_CHLIM + 2]):
-            return
-    ganged_gin(pa, b, g_in)
-    lo = np.empty(3)
-    hi = np.empty(3)
-    for j in range(3):
-        hi[j] = pa[PA_CHLIM + j]
-        lo[j] = -hi[j]
-    redistributed_pinv(g_in, nu, lo, hi, np.ones(3), np.zeros(3), v_out)
+        _ganged_auto(pa, b, nu, v_out)
 
 
 @numba.njit(cache=True)
@@ -567,10 +588,9 @@ def allocate(pa, sa, b, nu, surf_pos_rad, off, u_out, ch_out):
         Written: the allocated deflection in channel units.
     """
     if not reconfigured(sa):
-        v = np.empty(3)
-        ganged_virtual(pa, b, nu, np.empty((3, 3)), False, v)
+        _ganged_auto(pa, b, nu, ch_out)
         for j in range(3):
-            ch_out[j] = v[j] + off[j]
+            ch_out[j] = ch_out[j] + off[j]
         to_surfaces(pa, ch_out, u_out)
         return
     if reganged(pa, sa, b, nu, surf_pos_rad, off, u_out, ch_out):

@@ -69,11 +69,12 @@ from .alloc_kernel import (N_PALLOC, N_SALLOC, alloc_reset, allocate, clip_float
                            reconfigured, redistributed_pinv, to_surfaces)
 from .layout import (C_HAS_DDOT, C_VT, C_X, C_XDDOT, C_XDOT, M_ALPHA, M_BETA, M_P, M_SURF, M_VT,
                      N_CMD, N_MEAS, N_OUT, N_SURF, O_SURF, O_THROTTLE, O_WCMD)
-from .onboard_kernel import N_PMODEL, gamma_mu, onboard_inner, onboard_outer_f, pack_onboard
+from .onboard_kernel import (N_PMODEL, gamma_mu, onboard_f_in3, onboard_inner, onboard_outer_f,
+                             onboard_outer_f3, pack_onboard)
 
 __all__ = [
     "N_P", "N_S", "P_ALLOC", "P_ALLOC_END", "S_ALLOC", "S_ALLOC_END",
-    "pack_onboard", "onboard_inner", "onboard_outer_f", "gamma_mu",
+    "pack_onboard", "onboard_inner", "onboard_outer_f", "onboard_f_in3", "onboard_outer_f3", "gamma_mu",
     "pack_ndi", "pack_alloc", "pack_actuator", "pack_measured", "pack_command",
     "apply_g_out_inverse", "rate_command", "accel_demand", "inner_virtual", "throttle",
     "ganged_gin", "inv3", "mul3", "ganged_virtual", "to_surfaces", "allocate", "declare_failed",
@@ -228,22 +229,26 @@ def _pymax(a, b):
 
 
 @numba.njit(cache=True)
+def _g_out_inv3(alpha_rad, beta_rad, v0, v1, v2):
+    """:func:`apply_g_out_inverse` on scalars, returning a tuple."""
+    sa = math.sin(alpha_rad)
+    ca = math.cos(alpha_rad)
+    cb = math.cos(beta_rad)
+    sb = math.sin(beta_rad)
+    return sa * v0 + ca * cb * v2, v1 + sb * v2, -ca * v0 + sa * cb * v2
+
+
+@numba.njit(cache=True)
 def apply_g_out_inverse(alpha_rad, beta_rad, v, out):
     r""":math:`g_{out}^{-1} v` (``laws.apply_g_out_inverse``), the closed-form inverse of (4.25)'s g_out.
 
     .. math:: g_{out}^{-1} = \begin{bmatrix} \sin\alpha & 0 & \cos\alpha\cos\beta \\ 0 & 1 & \sin\beta \\
               -\cos\alpha & 0 & \sin\alpha\cos\beta \end{bmatrix}
     """
-    sa = math.sin(alpha_rad)
-    ca = math.cos(alpha_rad)
-    cb = math.cos(beta_rad)
-    sb = math.sin(beta_rad)
-    v0 = v[0]
-    v1 = v[1]
-    v2 = v[2]
-    out[0] = sa * v0 + ca * cb * v2
-    out[1] = v1 + sb * v2
-    out[2] = -ca * v0 + sa * cb * v2
+    x0, x1, x2 = _g_out_inv3(alpha_rad, beta_rad, v[0], v[1], v[2])
+    out[0] = x0
+    out[1] = x1
+    out[2] = x2
 
 
 @numba.njit(cache=True)
@@ -256,29 +261,30 @@ def rate_command(p, s, meas, cmd, wc_out):
     (the PI form of (3.39) with critical damping :math:`k_2 = k_1^2/4`, READING.md on (3.40); the
     integrator clamped at ``P_XI_MAX``; feed-forward and integral as the gains' flags say).
     """
-    e = np.empty(3)
-    xd = np.empty(3)
-    for i in range(3):
-        e[i] = cmd[C_X + i] - meas[M_BETA + i]
-        xd[i] = p[P_KP + i] * e[i]
+    e0 = cmd[C_X] - meas[M_BETA]
+    e1 = cmd[C_X + 1] - meas[M_BETA + 1]
+    e2 = cmd[C_X + 2] - meas[M_BETA + 2]
+    xd0 = p[P_KP] * e0
+    xd1 = p[P_KP + 1] * e1
+    xd2 = p[P_KP + 2] * e2
     if p[P_FF] != 0.0:
-        for i in range(3):
-            xd[i] = xd[i] + cmd[C_XDOT + i]
+        xd0 = xd0 + cmd[C_XDOT]
+        xd1 = xd1 + cmd[C_XDOT + 1]
+        xd2 = xd2 + cmd[C_XDOT + 2]
     if p[P_OUTER_INT] != 0.0:
         lim = p[P_XI_MAX]
         dt = p[P_DT]
-        for i in range(3):
-            s[S_XI + i] = clip_float(s[S_XI + i] + e[i] * dt, -lim, lim)
-        for i in range(3):
-            xd[i] = xd[i] + p[P_KI + i] * s[S_XI + i]
-    f = np.empty(3)
-    onboard_outer_f(p, meas, f)
-    v = np.empty(3)
-    for i in range(3):
-        v[i] = xd[i] - f[i]
-    apply_g_out_inverse(meas[M_ALPHA], meas[M_BETA], v, wc_out)
-    for i in range(3):
-        wc_out[i] = clip_float(wc_out[i], -p[P_WMAX + i], p[P_WMAX + i])
+        s[S_XI] = clip_float(s[S_XI] + e0 * dt, -lim, lim)
+        s[S_XI + 1] = clip_float(s[S_XI + 1] + e1 * dt, -lim, lim)
+        s[S_XI + 2] = clip_float(s[S_XI + 2] + e2 * dt, -lim, lim)
+        xd0 = xd0 + p[P_KI] * s[S_XI]
+        xd1 = xd1 + p[P_KI + 1] * s[S_XI + 1]
+        xd2 = xd2 + p[P_KI + 2] * s[S_XI + 2]
+    f0, f1, f2 = onboard_outer_f3(p, meas)
+    w0, w1, w2 = _g_out_inv3(meas[M_ALPHA], meas[M_BETA], xd0 - f0, xd1 - f1, xd2 - f2)
+    wc_out[0] = clip_float(w0, -p[P_WMAX], p[P_WMAX])
+    wc_out[1] = clip_float(w1, -p[P_WMAX + 1], p[P_WMAX + 1])
+    wc_out[2] = clip_float(w2, -p[P_WMAX + 2], p[P_WMAX + 2])
 
 
 @numba.njit(cache=True)
@@ -291,10 +297,11 @@ def accel_demand(p, meas, wc, cmd, use_cmd, wd_out):
     for i in range(3):
         wd_out[i] = p[P_KIN + i] * (wc[i] - meas[M_P + i])
     if use_cmd and p[P_FF] != 0.0 and cmd[C_HAS_DDOT] != 0.0:
-        ff = np.empty(3)
-        apply_g_out_inverse(meas[M_ALPHA], meas[M_BETA], cmd[C_XDDOT:C_XDDOT + 3], ff)
-        for i in range(3):
-            wd_out[i] = wd_out[i] + ff[i]
+        ff0, ff1, ff2 = _g_out_inv3(meas[M_ALPHA], meas[M_BETA], cmd[C_XDDOT], cmd[C_XDDOT + 1],
+                                    cmd[C_XDDOT + 2])
+        wd_out[0] = wd_out[0] + ff0
+        wd_out[1] = wd_out[1] + ff1
+        wd_out[2] = wd_out[2] + ff2
 
 
 @numba.njit(cache=True)
@@ -330,6 +337,11 @@ def ndi_reset(p, s, trim_throttle):
     alloc_reset(s[S_ALLOC:S_ALLOC_END])
 
 
+# scratch layout of ndi_step (one allocation per call; the pieces are views)
+_W_WC, _W_F, _W_WD, _W_NU, _W_U, _W_CH, _W_OFF, _W_B = 0, 3, 6, 9, 12, 18, 21, 24
+_N_W = _W_B + 3 * N_SURF
+
+
 @numba.njit(cache=True)
 def ndi_step(p, s, meas, cmd, out):
     r"""One step of the two-loop NDI, seed eqs. (4.23)–(4.27) (``NDIController.step``).
@@ -338,19 +350,21 @@ def ndi_step(p, s, meas, cmd, out):
     rate commands of (4.26)–(4.27). Writes ``out[O_SURF:O_SURF+6]``, ``out[O_THROTTLE]``,
     ``out[O_WCMD:O_WCMD+3]`` (rad/s); other entries of ``out`` are not touched.
     """
-    wc = np.empty(3)
+    w = np.zeros(_N_W)
+    wc = w[_W_WC:_W_WC + 3]
+    f_in = w[_W_F:_W_F + 3]
+    wd = w[_W_WD:_W_WD + 3]
+    nu = w[_W_NU:_W_NU + 3]
+    u = w[_W_U:_W_U + N_SURF]
+    ch = w[_W_CH:_W_CH + 3]
+    off = w[_W_OFF:_W_OFF + 3]
+    b = w[_W_B:_W_B + 3 * N_SURF].reshape((3, N_SURF))
     rate_command(p, s, meas, cmd, wc)
-    f_in = np.empty(3)
-    b = np.empty((3, N_SURF))
     onboard_inner(p, meas, f_in, b)
-    wd = np.empty(3)
     accel_demand(p, meas, wc, cmd, True, wd)
-    nu = np.empty(3)
     inner_virtual(wd, f_in, nu)
-    u = np.empty(N_SURF)
-    ch = np.empty(3)
     allocate(p[P_ALLOC:P_ALLOC_END], s[S_ALLOC:S_ALLOC_END], b, nu, meas[M_SURF:M_SURF + N_SURF],
-             np.zeros(3), u, ch)
+             off, u, ch)
     for i in range(N_SURF):
         out[O_SURF + i] = u[i]
     out[O_THROTTLE] = throttle(p, s, meas, cmd)

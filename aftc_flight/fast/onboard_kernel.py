@@ -102,6 +102,40 @@ def pack_onboard(model) -> np.ndarray:
 
 
 @numba.njit(cache=True)
+def onboard_f_in3(pm, meas):
+    """f of :func:`onboard_inner` alone, as a tuple ``(f_p, f_q, f_r)`` (rad/s², no allocation)."""
+    vt = meas[M_VT]
+    p = meas[M_P]
+    q = meas[M_Q]
+    r = meas[M_R]
+    qbar = meas[M_QBAR]
+    k = 0.5 / vt
+    span = pm[PM_SPAN]
+    x1 = meas[M_ALPHA]
+    x2 = meas[M_BETA]
+    x3 = p * span * k
+    x4 = q * pm[PM_CHORD] * k
+    x5 = r * span * k
+    o = PM_DMDX
+    m00 = qbar * (pm[o] + pm[o + 1] * x1 + pm[o + 2] * x2 + pm[o + 3] * x3 + pm[o + 4] * x4 + pm[o + 5] * x5)
+    o = PM_DMDX + 6
+    m01 = qbar * (pm[o] + pm[o + 1] * x1 + pm[o + 2] * x2 + pm[o + 3] * x3 + pm[o + 4] * x4 + pm[o + 5] * x5)
+    o = PM_DMDX + 12
+    m02 = qbar * (pm[o] + pm[o + 1] * x1 + pm[o + 2] * x2 + pm[o + 3] * x3 + pm[o + 4] * x4 + pm[o + 5] * x5)
+    j = PM_J
+    jw0 = pm[j] * p + pm[j + 1] * q + pm[j + 2] * r
+    jw1 = pm[j + 3] * p + pm[j + 4] * q + pm[j + 5] * r
+    jw2 = pm[j + 6] * p + pm[j + 7] * q + pm[j + 8] * r
+    g0 = m00 - (q * jw2 - r * jw1)
+    g1 = m01 - (r * jw0 - p * jw2)
+    g2 = m02 - (p * jw1 - q * jw0)
+    a = PM_JINV
+    return (pm[a] * g0 + pm[a + 1] * g1 + pm[a + 2] * g2,
+            pm[a + 3] * g0 + pm[a + 4] * g1 + pm[a + 5] * g2,
+            pm[a + 6] * g0 + pm[a + 7] * g1 + pm[a + 8] * g2)
+
+
+@numba.njit(cache=True)
 def onboard_inner(pm, meas, f_in_out, b_out):
     r"""Inner-loop model f(x), B(x) of seed eqs. (4.18)–(4.19), (4.22) at the measured state.
 
@@ -121,33 +155,11 @@ def onboard_inner(pm, meas, f_in_out, b_out):
     b_out : ndarray (3, 6)
         Written: per-surface effectiveness, rad/s² per rad.
     """
-    vt = meas[M_VT]
-    p = meas[M_P]
-    q = meas[M_Q]
-    r = meas[M_R]
+    f0, f1, f2 = onboard_f_in3(pm, meas)
+    f_in_out[0] = f0
+    f_in_out[1] = f1
+    f_in_out[2] = f2
     qbar = meas[M_QBAR]
-    k = 0.5 / vt
-    span = pm[PM_SPAN]
-    x1 = meas[M_ALPHA]
-    x2 = meas[M_BETA]
-    x3 = p * span * k
-    x4 = q * pm[PM_CHORD] * k
-    x5 = r * span * k
-    m0 = np.empty(3)
-    for i in range(3):
-        o = PM_DMDX + 6 * i
-        m0[i] = qbar * (pm[o] + pm[o + 1] * x1 + pm[o + 2] * x2 + pm[o + 3] * x3 + pm[o + 4] * x4
-                        + pm[o + 5] * x5)
-    j = PM_J
-    jw0 = pm[j] * p + pm[j + 1] * q + pm[j + 2] * r
-    jw1 = pm[j + 3] * p + pm[j + 4] * q + pm[j + 5] * r
-    jw2 = pm[j + 6] * p + pm[j + 7] * q + pm[j + 8] * r
-    g0 = m0[0] - (q * jw2 - r * jw1)
-    g1 = m0[1] - (r * jw0 - p * jw2)
-    g2 = m0[2] - (p * jw1 - q * jw0)
-    for i in range(3):
-        a = PM_JINV + 3 * i
-        f_in_out[i] = pm[a] * g0 + pm[a + 1] * g1 + pm[a + 2] * g2
     for i in range(3):
         for s in range(N_SURF):
             b_out[i, s] = qbar * pm[PM_GPA + N_SURF * i + s]
@@ -176,7 +188,7 @@ def gamma_mu(alpha_rad, beta_rad, phi_rad, theta_rad):
 
 
 @numba.njit(cache=True)
-def onboard_outer_f(pm, meas, f_out_out):
+def onboard_outer_f3(pm, meas):
     r"""Outer-loop terms [f_β, f_α, f_μ] of seed eqs. (4.4)–(4.6), (4.25) at the measured state.
 
     .. math::
@@ -225,6 +237,14 @@ def onboard_outer_f(pm, meas, f_out_out):
     g = pm[PM_G]
     ay = (side - t * ca * sb) / m + g * math.cos(gamma) * math.sin(mu)
     az = (-lift - t * sa) / m + g * math.cos(gamma) * math.cos(mu)
-    f_out_out[0] = ay / vt
-    f_out_out[1] = az / (vt * cb)
-    f_out_out[2] = -math.tan(beta) * az / vt + math.tan(gamma) * (math.cos(mu) * ay - math.sin(mu) * az) / vt
+    return (ay / vt, az / (vt * cb),
+            -math.tan(beta) * az / vt + math.tan(gamma) * (math.cos(mu) * ay - math.sin(mu) * az) / vt)
+
+
+@numba.njit(cache=True)
+def onboard_outer_f(pm, meas, f_out_out):
+    """[f_β, f_α, f_μ] of :func:`onboard_outer_f3` (seed eqs. (4.4)–(4.6)) written into ``f_out_out`` (3,)."""
+    f0, f1, f2 = onboard_outer_f3(pm, meas)
+    f_out_out[0] = f0
+    f_out_out[1] = f1
+    f_out_out[2] = f2
