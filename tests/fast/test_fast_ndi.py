@@ -449,3 +449,53 @@ def test_compiled_ndi_flies_the_same_run(recorded, monkeypatch):
     for s_ in SURFACES:
         a, b = res.signals[f"surf_cmd_{s_}_deg"], res_ref.signals[f"surf_cmd_{s_}_deg"]
         assert a.shape == b.shape and np.max(np.abs(a - b)) <= 1e-8  # deg
+
+
+def test_pack_mid_run_continues_identically(model):
+    """pack_ndi of a controller with non-zero integrators and a declared surface continues it."""
+    rng = np.random.default_rng(111)
+    ref, _, _ = make_pair(model)
+    for k in range(40):
+        ref.step(rand_measured(rng, k * DT), rand_command(rng))
+    ref.allocator.declare_failed("rudder_right", 0.03, command_rad=0.01)
+    comp = K.CompiledNDI.from_controller(ref)
+    assert np.any(comp.S[K.S_XI:K.S_XI + 3] != 0.0) and comp.S[K.S_VT_INTEG] != 0.0
+    for k in range(40, 120):
+        m, cmd = rand_measured(rng, k * DT), rand_command(rng)
+        a, b = ref.step(m, cmd), comp.step(m, cmd)
+        assert close(b.surf_cmd_rad, a.surf_cmd_rad, atol=1e-11) and close(b.throttle_cmd, a.throttle_cmd)
+        assert b.surf_cmd_rad[5] == 0.01  # frozen command of the declared surface
+
+
+@pytest.mark.parametrize("field,value", [("x_out_rad", [0.01, math.nan, 0.2]), ("vt_mps", math.nan),
+                                         ("omega_radps", [math.inf, 0.0, 0.0]), ("surf_pos_rad", [math.nan] * 6),
+                                         ("qbar_pa", 0.0)])
+@pytest.mark.parametrize("declared", [False, True])
+def test_non_finite_inputs_propagate_like_the_reference(model, field, value, declared):
+    """Non-finite measurements give the reference's non-finite (or finite) outputs, never an exception."""
+    rng = np.random.default_rng(121)
+    m0 = rand_measured(rng)
+    m = Measured(**{**m0.__dict__, field: np.array(value) if isinstance(value, list) else value})
+    cmd = rand_command(rng)
+    ref, p, s = make_pair(model)
+    if declared:
+        ref.allocator.declare_failed("rudder_left", None, command_rad=0.0)
+        p, s = K.pack_ndi(ref)
+    o = ref.step(m, cmd)
+    out = np.zeros(L.N_OUT)
+    K.ndi_step(p, s, K.pack_measured(m), K.pack_command(cmd), out)
+    u = out[L.O_SURF:L.O_SURF + 6]
+    assert np.array_equal(np.isfinite(u), np.isfinite(o.surf_cmd_rad))
+    fin = np.isfinite(u)
+    assert close(u[fin], o.surf_cmd_rad[fin]) and close(out[L.O_THROTTLE], o.throttle_cmd)
+
+
+def test_nan_effectiveness_gives_nan_not_an_exception(model):
+    """NaN dynamic pressure: numpy's SVD raises inside the reference; the kernel returns NaN commands."""
+    rng = np.random.default_rng(131)
+    m0 = rand_measured(rng)
+    m = Measured(**{**m0.__dict__, "qbar_pa": math.nan})
+    _, p, s = make_pair(model)
+    out = np.zeros(L.N_OUT)
+    K.ndi_step(p, s, K.pack_measured(m), K.pack_command(rand_command(rng)), out)
+    assert np.all(np.isnan(out[L.O_SURF:L.O_SURF + 6]))
