@@ -360,7 +360,7 @@ class _Recording:
         return self.inner.step(m, cmd)
 
 
-def _record(path, duration_s, monkeypatch):
+def _record(path, duration_s, monkeypatch, status="ok"):
     from aftc_flight.flight import runner
     from aftc_flight.scenario.loader import load_scenario_file
     sc = load_scenario_file(path)
@@ -376,7 +376,7 @@ def _record(path, duration_s, monkeypatch):
     with monkeypatch.context() as mp:
         mp.setattr(runner, "build_controller", build)
         res = runner.run(sc, "ndi")
-    assert res.status == "ok", res.message
+    assert res.status == status, res.message
     return made, res
 
 
@@ -499,3 +499,17 @@ def test_nan_effectiveness_gives_nan_not_an_exception(model):
     out = np.zeros(L.N_OUT)
     K.ndi_step(p, s, K.pack_measured(m), K.pack_command(rand_command(rng)), out)
     assert np.all(np.isnan(out[L.O_SURF:L.O_SURF + 6]))
+
+
+@pytest.mark.jsbsim
+def test_ndi_step_over_recorded_loss_of_control():
+    """17 s of the paper aileron case: NDI loses control at ~16 s; the kernel follows the reference
+    through the large-fault part and the departure (1900+ recorded steps)."""
+    pytest.importorskip("jsbsim")
+    mp = pytest.MonkeyPatch()
+    try:
+        made, res = _record(ROOT / "scenarios/paper/aileron_triangle.yaml", 17.0, mp, status="diverged")
+    finally:
+        mp.undo()
+    du, dthr, n, _ = _replay(made)
+    assert n > 1900 and du <= 1e-10 and dthr <= 1e-12
