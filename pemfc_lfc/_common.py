@@ -32,14 +32,15 @@ def detection_list(records: Iterable[Any]) -> list[dict]:
 
 
 def finish_run(fan: "SinkFan", rec: Recorder, *, name: str, plant: str, controller: str, status: str,
-               status_t: float | None, message: str, wall0: float, signals: dict, metrics: dict) -> RunResult:
-    """The run's :class:`RunResult` (simulated time from the recorder, wall time since ``wall0``),
-    handed to every sink's ``finish``."""
+               status_t: float | None, message: str, wall0: float, signals: dict, metrics: dict,
+               engine: str = "python") -> RunResult:
+    """The run's :class:`RunResult` (simulated time from the recorder, wall time since ``wall0``,
+    ``engine`` the loop that ran), handed to every sink's ``finish``."""
     result = RunResult(
         scenario_name=name, plant=plant, controller=controller, status=status, status_time_s=status_t,
         message=message, sim_time_s=float(rec.time_s[-1]) if rec.n else 0.0,
         wall_time_s=time.perf_counter() - wall0, time_s=rec.time_s, signals=signals, events=fan.events,
-        metrics=metrics,
+        metrics=metrics, engine=engine,
     )
     fan.finish(result)
     return result
@@ -75,22 +76,38 @@ def merge_intervals(intervals: dict) -> dict:
 
 
 class SinkFan:
-    """Calls every sink; collects events; polls run-time injections of the sinks that offer them."""
+    """Calls every sink; collects events; polls run-time injections of the sinks that offer them.
+
+    Steps go to ``step_row(t_s, row)`` for the sinks that have it and to ``step(t_s, mapping)`` for
+    the others (the mapping is built once per step, only when some sink needs it; runtime.py
+    contract). :meth:`block` hands a block of steps to sinks that all have ``step_block``.
+    """
 
     def __init__(self, sinks: Sequence[Any]) -> None:
         self.sinks = tuple(sinks)
         self.pollers = tuple(s for s in self.sinks if callable(getattr(s, "poll_injections", None)))
         self.events: list[Event] = []
+        self._row = tuple(s for s in self.sinks if callable(getattr(s, "step_row", None)))
+        self._map = tuple(s for s in self.sinks if not callable(getattr(s, "step_row", None)))
+        #: every sink takes blocks of steps (``step_block``)
+        self.blocks = bool(self.sinks) and all(callable(getattr(s, "step_block", None)) for s in self.sinks)
 
     def start(self, meta: RunMeta) -> None:
         for s in self.sinks:
             s.start(meta)
 
-    def step(self, t_s: float, names: Sequence[str], row: Iterable[float]) -> None:
-        if self.sinks:
+    def step(self, t_s: float, names: Sequence[str], row: Any) -> None:
+        for s in self._row:
+            s.step_row(t_s, row)
+        if self._map:
             values = dict(zip(names, row.tolist() if isinstance(row, np.ndarray) else map(float, row)))
-            for s in self.sinks:
+            for s in self._map:
                 s.step(t_s, values)
+
+    def block(self, t_s: np.ndarray, rows: np.ndarray) -> None:
+        """k consecutive steps at once (only when :attr:`blocks`; views valid during the call)."""
+        for s in self.sinks:
+            s.step_block(t_s, rows)
 
     def event(self, ev: Event) -> None:
         self.events.append(ev)
@@ -174,11 +191,19 @@ def onset_steps(t_s: np.ndarray, pending: Sequence[tuple[float, str]], n_done: i
 
 def replay(fan: "SinkFan", names: Sequence[str], t_s: np.ndarray, rows: np.ndarray, k0: int, k1: int,
            pre: dict, post: dict) -> None:
-    """Hand steps ``k0 .. k1-1`` to the sinks in the Python loop's order: the step's events before its
-    row (``pre[k]``), the row, then ``post[k]`` (a divergence status). Without sinks only the events
-    are collected (same list, same order)."""
-    if not fan.sinks:
-        for k in sorted(kk for kk in set(pre) | set(post) if k0 <= kk < k1):
+    """Hand the kernel's steps ``k0 .. k1-1`` and their events to the sinks.
+
+    When every sink has ``step_block`` the steps go as one block (at most 0.1 s of simulated time,
+    :func:`chunk_bounds`) followed by the block's events in order (runtime.py contract). Otherwise
+    step by step in the Python loop's order: the step's events before its row (``pre[k]``), the row,
+    then ``post[k]`` (a divergence status). Without sinks only the events are collected (same list,
+    same order).
+    """
+    evk = sorted(kk for kk in set(pre) | set(post) if k0 <= kk < k1)
+    if not fan.sinks or fan.blocks:
+        if fan.blocks and k1 > k0:
+            fan.block(t_s[k0:k1], rows[k0:k1])
+        for k in evk:
             for ev in pre.get(k, ()):
                 fan.event(ev)
             for ev in post.get(k, ()):

@@ -58,6 +58,14 @@ def lfc_run_steps(k0, k1, t_arr, x, x_hat, injected, f_ch, f_vals, bias, has_bia
     est_m = np.empty(nm)
     res = np.empty(N)
     w = np.empty(4)
+    u = np.empty(2)
+    ku = np.empty(2)
+    ye = np.empty(N)
+    pa = np.empty(N)
+    pb = np.empty(N)
+    oa = np.empty(N)
+    ob = np.empty(N)
+    oc = np.empty(N)
     chg = np.empty(nm, dtype=np.int8)
     ons = np.empty(nm)
     for k in range(k0, k1):
@@ -99,10 +107,11 @@ def lfc_run_steps(k0, k1, t_arr, x, x_hat, injected, f_ch, f_vals, bias, has_bia
             changes[k, j] = chg[j]
             onsets[k, j] = ons[j]
         # 3. control law (6.22) / (6.24), as the Python ``-(K @ y)`` / ``-(K @ (y - O_s))``
-        if resilient:
-            u = -np.dot(K, y - o_s)
-        else:
-            u = -np.dot(K, y)
+        for i in range(N):
+            ye[i] = y[i] - o_s[i]
+        np.dot(K, ye if resilient else y, ku)
+        u[0] = -ku[0]
+        u[1] = -ku[1]
         # 4. record
         row = rows[k]
         for i in range(N):
@@ -125,8 +134,12 @@ def lfc_run_steps(k0, k1, t_arr, x, x_hat, injected, f_ch, f_vals, bias, has_bia
             w[1] = u[1]
             w[2] = loads[k, 0]
             w[3] = loads[k, 1]
-            xn = np.dot(phi, x) + np.dot(gam, w)
-            xh = np.dot(fd, x_hat) + np.dot(gd_u, u) + np.dot(gd_y, y - o_s)
-            x[:] = xn
-            x_hat[:] = xh
+            np.dot(phi, x, pa)
+            np.dot(gam, w, pb)
+            np.dot(fd, x_hat, oa)
+            np.dot(gd_u, u, ob)
+            np.dot(gd_y, ye, oc)
+            for i in range(N):
+                x[i] = pa[i] + pb[i]
+                x_hat[i] = oa[i] + ob[i] + oc[i]
     return OK, k1, -1

@@ -405,7 +405,8 @@ def simulate_compiled(cfg: LFCRunConfig, controller: str, *, seed: int, sinks: S
     sig = rec.signals()
     metrics = lfc_metrics(sig, cfg, detector)
     return finish_run(fan, rec, name=cfg.name, plant="lfc", controller=controller, status=status,
-                      status_t=status_t, message=message, wall0=wall0, signals=sig, metrics=metrics)
+                      status_t=status_t, message=message, wall0=wall0, signals=sig, metrics=metrics,
+                      engine="compiled")
 
 
 def _apply_injection(injected: np.ndarray, inj: Any, t: float, fan: SinkFan) -> np.ndarray:

@@ -502,7 +502,8 @@ def simulate_compiled(cfg: PEMFCRunConfig, controller: str, *, seed: int, sinks:
     sig = rec.signals()
     metrics = pemfc_metrics(sig, rec.time_s, cfg, ctrl)
     return finish_run(fan, rec, name=cfg.name, plant="pemfc", controller=controller, status=status,
-                      status_t=status_t, message=message, wall0=wall0, signals=sig, metrics=metrics)
+                      status_t=status_t, message=message, wall0=wall0, signals=sig, metrics=metrics,
+                      engine="compiled")
 
 
 def _apply_injection(injected: dict, inj: Any, t: float, fan: SinkFan) -> None:

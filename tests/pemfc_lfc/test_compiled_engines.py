@@ -85,9 +85,49 @@ def test_compiled_equals_python_on_every_shipped_scenario(plant, path, controlle
     assert tp.meta.extra["engine"] == "python" and tc.meta.extra["engine"] == "compiled"
     assert tc.meta.extra["engine_fallback"] is None
     assert_same_run(py, cp)
+    assert py.engine == "python" and cp.engine == "compiled"
     assert tc.calls == tp.calls  # same rows, same events, same order, to the sinks
     # without sinks (one kernel call for the whole run): the same numbers again
     assert_same_run(py, runner.run(sc, controller, seed=sc.seed))
+
+
+class RowTape(Tape):
+    """A sink with ``step_row`` (called instead of ``step``)."""
+
+    def step(self, t_s, values):
+        raise AssertionError("step_row sinks get step_row")
+
+    def step_row(self, t_s, row):
+        self.calls.append(("step", t_s, tuple(float(v) for v in row)))
+
+
+@pytest.mark.parametrize("plant,path,controller", [SHIPPED[3], SHIPPED[-3]], ids=lambda v: getattr(v, "stem", v))
+def test_step_row_and_step_block_sinks_see_the_same_run(plant, path, controller):
+    """step_row sinks: the same calls under both engines; step_block sinks (the CLI's SalvageSink):
+    blocks of <= 0.1 s under the compiled engine that add up to the same record and events."""
+    from aftc_flight.results.recording import SalvageSink
+
+    sc = load_scenario(path)
+    runner = RUNNERS[plant]
+    rp, rc = RowTape(), RowTape()
+    py = runner.run(sc, controller, seed=sc.seed, engine="python", sinks=[rp])
+    runner.run(sc, controller, seed=sc.seed, sinks=[rc])
+    assert rc.calls == rp.calls and len(rc.calls) > len(py.time_s)
+
+    class Blocks(SalvageSink):
+        def step_block(self, t_s, rows):
+            assert 1 <= len(t_s) <= 10 and rows.shape == (len(t_s), len(self.meta.signal_names))
+            self.n_blocks = getattr(self, "n_blocks", 0) + 1
+            super().step_block(t_s, rows)
+
+    sp, sc_ = SalvageSink(), Blocks()
+    runner.run(sc, controller, seed=sc.seed, engine="python", sinks=[sp])
+    cp = runner.run(sc, controller, seed=sc.seed, sinks=[sc_])
+    assert sc_.n_blocks == 1 + (len(cp.time_s) - 2) // 10 + 1
+    assert np.array_equal(sp.recorder.time_s, sc_.recorder.time_s)
+    a, b = sp.recorder.signals(), sc_.recorder.signals()
+    assert all(np.array_equal(a[n], b[n]) for n in a)
+    assert sp.events == sc_.events == cp.events
 
 
 def _pemfc_cfg(name="valve_faults_h2_failure.yaml", **changes):
