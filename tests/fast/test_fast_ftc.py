@@ -118,3 +118,187 @@ def test_sync_filter_kernel_equals_reference():
         ref = sf.step(row)
         fk.sync_step(p, s, row, out)
         np.testing.assert_allclose(out, ref, rtol=0, atol=1e-14)
+
+
+# ---------------------------------------------------------------------------------------------------
+# active_ftc_step vs ActiveFTCController.step on inputs recorded from real JSBSim runs
+# ---------------------------------------------------------------------------------------------------
+from pathlib import Path  # noqa: E402
+
+ROOT = Path(__file__).resolve().parents[2]
+CASES = {  # name: (scenario, window in s) -- alarms; declaration + reallocation; gain monitor
+    "paper_aileron": ("scenarios/paper/aileron_triangle.yaml", 14.0),
+    "right_aileron_stuck": ("scenarios/realistic/aileron_right_stuck.yaml", 13.5),
+    "rudder_loe": ("scenarios/realistic/rudder_loe.yaml", 14.0),
+}
+
+
+def _capture(path: str, duration_s: float):
+    """Fly the scenario with the Python runner and active FTC, recording what the controller saw.
+
+    Returns ``(make_fresh, steps, result)``: ``make_fresh()`` builds an ActiveFTCController with the same
+    arguments, reset with the same trim (the state the run started from); the per-step ``(Measured, FlightCommand,
+    ControlOutput, events raised in the step)``, and the RunResult.
+    """
+    from aftc_flight.flight import runner
+    from aftc_flight.scenario import load_scenario
+
+    sc = load_scenario(ROOT / path).model_copy(update={"duration_s": duration_s})
+    box: dict = {}
+    build = runner.build_controller
+
+    class Recording:
+        def __init__(self, inner):
+            self.inner = inner
+            self.steps = []
+
+        def __getattr__(self, k):
+            return getattr(self.inner, k)
+
+        def reset(self, m, trim_surf_rad, trim_throttle):
+            self.inner.reset(m, trim_surf_rad, trim_throttle)
+            box["reset"] = (m, np.array(trim_surf_rad, dtype=float), float(trim_throttle))
+
+        def step(self, m, cmd):
+            out = self.inner.step(m, cmd)
+            self.steps.append((m, cmd, out, list(self.inner.events)))
+            return out
+
+        def pop_events(self):
+            return self.inner.pop_events()
+
+    def recording_build(*a, **k):
+        box["args"] = (a, k)
+        box["rec"] = Recording(build(*a, **k))
+        return box["rec"]
+
+    runner.build_controller = recording_build
+    try:
+        res = runner.run(sc, "active-ftc")
+    finally:
+        runner.build_controller = build
+    a, k = box["args"]
+
+    def make_fresh():
+        c = build(*a, **k)
+        c.reset(*box["reset"])
+        return c
+
+    return make_fresh, box["rec"].steps, res
+
+
+@pytest.fixture(scope="module")
+def recorded():
+    return {name: _capture(path, d) for name, (path, d) in CASES.items()}
+
+
+def _replay(fresh, steps):
+    """Open-loop replay of the recorded inputs through CompiledActiveFTC; returns the worst |Δu|, the
+    worst diagnostic difference, the alarm/failed flag mismatches and both Event lists."""
+    from aftc_flight.fast.ftc_kernel import CompiledActiveFTC
+
+    c = CompiledActiveFTC.from_controller(fresh)
+    du = dd = 0.0
+    flag_mismatch = 0
+    ev_ref, ev_got = [], []
+    for m, cmd, ref, evs in steps:
+        o = c.step(m, cmd)
+        du = max(du, float(np.max(np.abs(o.surf_cmd_rad - ref.surf_cmd_rad))), abs(o.throttle_cmd - ref.throttle_cmd))
+        assert o.diagnostics.keys() == ref.diagnostics.keys()
+        for key, v in ref.diagnostics.items():
+            if key.startswith(("alarm_", "failed_")):
+                flag_mismatch += v != o.diagnostics[key]
+            else:
+                dd = max(dd, abs(v - o.diagnostics[key]))
+        ev_ref += evs
+        ev_got += c.pop_events()
+    return du, dd, flag_mismatch, ev_ref, ev_got, c
+
+
+@pytest.mark.jsbsim
+@pytest.mark.parametrize("case", list(CASES))
+def test_active_ftc_step_replays_the_reference(recorded, case):
+    """Same recorded inputs to both: |Δu| <= 1e-9 rad, same alarm/failed flags, the same Events.
+
+    Note: the noise-free paper case's open-loop replay amplifies any difference by ~1.2x per step
+    (the compensation's effect on the residual is not fed back by the aircraft in a replay), so it
+    passes only because the kernel's arithmetic is the reference's, bit for bit (the matrix products
+    use the same BLAS call as numpy's ``@``).
+    """
+    make_fresh, steps, res = recorded[case]
+    assert res.status == "ok" and len(steps) > 1500
+    du, dd, flags, ev_ref, ev_got, _ = _replay(make_fresh(), steps)
+    assert du <= 1e-9
+    assert dd <= 1e-7  # deg (record units)
+    assert flags == 0
+    assert ev_got == ev_ref
+    kinds = {e.kind for e in ev_ref}
+    assert "detection" in kinds and "isolation" in kinds
+    if case == "right_aileron_stuck":
+        assert {"failure_declared", "reconfiguration"} <= kinds
+        assert any("aileron_right declared failed" in e.text for e in ev_ref)
+    if case == "rudder_loe":
+        assert any("effectiveness" in e.text and e.channel == "rudder" for e in ev_ref)
+
+
+@pytest.mark.jsbsim
+def test_reallocation_state_follows_the_reference(recorded):
+    from aftc_flight.fast import ftc_kernel as F
+
+    make_fresh, steps, _ = recorded["right_aileron_stuck"]
+    ref = make_fresh()  # advanced by the Python replay below, next to the kernel
+    c = F.CompiledActiveFTC.from_controller(ref)
+    for m, cmd, _, _ in steps:
+        ref.step(m, cmd)
+        c.step(m, cmd)
+    assert c.failed_surfaces == ("aileron_right",)
+    assert [s for s in ref.allocator.failed] == ["aileron_right"]
+    np.testing.assert_allclose(c.gain_error, ref.gain_error, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(c.last_residual, ref.last_residual, rtol=0, atol=1e-12)
+
+
+@pytest.mark.jsbsim
+def test_compiled_active_ftc_flies_the_same_closed_loop(recorded):
+    """CompiledActiveFTC as the runner's controller: the same signals and Events as the reference run."""
+    from aftc_flight.fast.ftc_kernel import CompiledActiveFTC
+    from aftc_flight.flight import runner
+    from aftc_flight.scenario import load_scenario
+
+    path, d = CASES["right_aileron_stuck"]
+    ref = recorded["right_aileron_stuck"][2]
+    sc = load_scenario(ROOT / path).model_copy(update={"duration_s": d})
+    build = runner.build_controller
+    runner.build_controller = lambda *a, **k: CompiledActiveFTC.from_controller(build(*a, **k))
+    try:
+        res = runner.run(sc, "active-ftc")
+    finally:
+        runner.build_controller = build
+    assert res.status == ref.status == "ok"
+    assert res.events == ref.events
+    worst = max(float(np.max(np.abs(res.signals[k] - ref.signals[k]))) for k in ref.signals)
+    assert worst <= 1e-6
+
+
+@pytest.mark.jsbsim
+def test_bad_input_gives_the_reference_error(recorded):
+    """A NaN surface position: the reference's surface detector raises; the kernel stops there and
+    CompiledActiveFTC raises the same one-line ValueError. No flags: no Events."""
+    import dataclasses
+
+    from aftc_flight.fast import ftc_kernel as F
+
+    make_fresh, steps, _ = recorded["paper_aileron"]
+    m, cmd, _, _ = steps[0]
+    c = F.CompiledActiveFTC.from_controller(make_fresh())
+    assert c.events_from_flags(0.0, None, None, np.zeros(F.N_FLAGS)) == []
+    pos = m.surf_pos_rad.copy()
+    pos[3] = math.nan
+    bad = dataclasses.replace(m, surf_pos_rad=pos)
+    with pytest.raises(ValueError) as ref_err:
+        make_fresh().step(bad, cmd)
+    with pytest.raises(ValueError) as got_err:
+        c.step(bad, cmd)
+    assert str(got_err.value) == str(ref_err.value)
+    assert "stabilator_right" in str(ref_err.value)
+    with pytest.raises(TypeError, match="ActiveFTCController"):
+        F.pack_active_ftc(object())

@@ -1,0 +1,753 @@
+r"""Compiled active FTC: NDI + NNAS actuator FDI + compensation + reallocation in one numba call per step.
+
+:func:`active_ftc_step` does exactly what
+:meth:`aftc_flight.controllers.active_ftc.ActiveFTCController.step` does, in the same order (the
+Python class is the reference; equivalence to rounding on recorded JSBSim inputs is tested in
+``tests/fast/test_fast_ftc.py``):
+
+1. outer loop (4.26)–(4.27) and onboard model f_in, B (4.22) (:mod:`.ndi_kernel`);
+2. residual (4.20) :math:`r = g_{in}^{-1}(\dot\omega - f_{in} - B u_m)` with the onboard actuator
+   model's output :math:`u_m` (4.30), synchronized filtering of the prediction when the angular
+   accelerations are a filtered gyro derivative, and the remaining fault ρ against the nominal
+   (uncompensated) actuator model;
+3. NNAS (3.3)–(3.26) on r (:func:`.fdi_kernel.nnas_bank_step`), first-order detection filters of M
+   and ρ, detector (:func:`.fdi_kernel.detector_step`);
+4. surface monitor (step 6 of the reference), gain monitor (step 7), alarm bookkeeping;
+5. fault analyzer, seed Algorithm 1 (:func:`.fdi_kernel.analyzer_step`) with the reconfiguration;
+6. compensation (4.29) with the actuator lead, the ganged allocation (4.23) or the reconfigured
+   allocator, both actuator models, the airspeed loop.
+
+Everything Python needs to produce the same :class:`~aftc_flight.runtime.Event` objects as the
+reference is written into ``flags`` (:data:`N_FLAGS` floats, layout below);
+:meth:`CompiledActiveFTC.events_from_flags` turns them into the Events, and needs to be called only
+when ``flags[F_ANY] != 0``.
+
+Parameter array ``Pf`` (:data:`N_PF`, read only)
+-----------------------------------------------
+=================  ======  ===================================================================
+``PF_DT``          0       dt (s)
+``PF_A_DET``       1       detection filter coefficient dt/(T_det + dt)
+``PF_LEAD_ON``     2       1.0: actuator lead on (``FDISettings.actuator_lead``)
+``PF_A_LEAD``      3       lead filter coefficient dt/(T_lead + dt)
+``PF_LEAD``        4       lead time τ + T_d + dt (s)
+``PF_ISO_ONLY``    5       1.0: ``compensate == "isolated"``
+``PF_SURF_MON``    6       1.0: surface monitor on
+``PF_GAIN_ON``     7       1.0: gain monitor on (``gain_window_s > 0``)
+``PF_GAIN_W``      8       gain-window forgetting factor w = 1 − dt/T_w
+``PF_XMIN2``       9       (gain_min_deflection_rad)²
+``PF_MISMATCH``    10      surface_mismatch_rad
+``PF_FAIL_FRAMES`` 11      frames of mismatch that declare a surface (window + persistence)
+``PF_REALLOC``     12      1.0: reallocation on
+``PF_HAS_SYNC``    13      1.0: synchronized filter on the prediction
+``PF_TPINV``       14      T⁺ (3×6, row-major)
+``PF_SURF_CH``     32      channel of each surface (6; −1 = none)
+``PF_T``           38      ganging T (6×3, row-major)
+``PF_NNAS``        56      NNAS bank parameters (9, :mod:`.fdi_kernel`)
+``PF_DET``         65      detector of M (9)
+``PF_GDET``        74      gain detector (9)
+``PF_SDET``        83      surface detector (18)
+``PF_AN``          101     fault analyzer (4)
+``PF_SYNC``        105     sync filter coefficients (6)
+``PF_SACT_LEN``    111     length of one actuator-model state
+``PF_ACT``         112     actuator-model parameters (``N_PACT(6)`` = 19, :mod:`.ndi_kernel`)
+=================  ======  ===================================================================
+
+State array ``Sf`` (:data:`N_SF_BASE` + 2 × ``Pf[PF_SACT_LEN]``, updated in place)
+-------------------------------------------------------------------------------
+=====================  ======  ==============================================================
+``SF_NNAS``            0       NNAS bank state (57)
+``SF_DET``             57      detector of M (9)
+``SF_GDET``            66      gain detector (9)
+``SF_SDET``            75      surface detector (18)
+``SF_AN``              93      fault analyzer (9)
+``SF_SYNC``            102     sync filter (19)
+``SF_PRIMED``          121     1.0 after the first step
+``SF_FAILED_CH``       122     channel declared failed (3)
+``SF_M_PREV``          125     previous finite estimate (3)
+``SF_M_DET``           128     low-passed M (3)
+``SF_RHO_DET``         131     low-passed ρ (3)
+``SF_MDOT``            134     filtered dM/dt of the lead (3)
+``SF_PREV_ALARM``      137     previous step's alarms (3)
+``SF_E_CMD``           140     surface position residual vs the command sent (6)
+``SF_E_NOM``           146     ... vs the nominal command (6)
+``SF_POS_COUNT``       152     frames both exceed the mismatch (6)
+``SF_SURF_ALARM``      158     surface detector alarms (6)
+``SF_SURF_FAILED``     164     surface declared failed (6)
+``SF_U_SENT``          170     last surface command sent (6)
+``SF_SXY``, ``SF_SXX`` 176/179 gain least-squares sums (3 + 3)
+``SF_GAIN_ERR``        182     gain estimate θ (3)
+``SF_GAIN_ALARM``      185     gain detector alarms (3)
+``SF_U_MODEL``         188     actuator model output for the command sent (6)
+``SF_U_NOM_MODEL``     194     ... for the nominal command (6)
+``SF_RESID``           200     last residual r (3)
+``SF_ACT_CMD``         203     actuator model of the command sent
+``SF_ACT_NOM``         203+L   actuator model of the nominal command (L = ``Pf[PF_SACT_LEN]``)
+=====================  ======  ==============================================================
+
+Flags ``flags`` (:data:`N_FLAGS`, written every step; 0/1 flags and the values the messages print)
+------------------------------------------------------------------------------------------------
+=================  ======  ===================================================================
+``F_ANY``          0       number of event-producing happenings this step (0: no Event)
+``F_ALARM_ON``     1       alarm raised on channel i (3)
+``F_ALARM_OFF``    4       alarm cleared on channel i (3)
+``F_MDET``         7       filtered M of channel i at this step (rad, 3)
+``F_ISO``          10      1.0: the alarm vector changed (isolation Event)
+``F_ISO_MASK``     11      bit i set: the M detector alarms on channel i
+``F_SURF_ON``      12      surface j's position alarm raised (6)
+``F_SURF_E``       18      surface j's filtered position residual (rad, 6)
+``F_SURF_DECL``    24      surface j declared by the surface monitor (6)
+``F_SURF_POS``     30      measured position of surface j (rad, 6)
+``F_GAIN_ON``      36      gain alarm raised on channel i (3)
+``F_GAIN_STAT``    39      gain statistic of channel i (3)
+``F_AN_RESULT``    42      analyzer declaration of channel i: 0 none, 1 no reallocation,
+                           2 surface ``F_AN_SURF`` declared, 3 surface already declared (3)
+``F_AN_SURF``      45      surface index of that declaration (3)
+``F_ERROR``        48      0, or 1 NNAS non-finite (raise mode), 2/4/5 non-finite input of the M /
+                           surface / gain detector, 3 non-finite ganged demand (``compensate_deflection``)
+``F_ERROR_CH``     49      channel of that error
+=================  ======  ===================================================================
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba
+import numpy as np
+
+from ..controllers.interface import ControlOutput, FlightCommand, Measured
+from ..runtime import Event
+from . import fdi_kernel as fk
+from . import ndi_kernel as nk
+from .layout import (M_PDOT, M_SURF, N_CMD, N_MEAS, N_OUT, N_SURF, O_ALARM, O_FAILED, O_FAULT_EST,
+                     O_RESIDUAL, O_SURF, O_THROTTLE, O_WCMD)
+
+RAD2DEG = 180.0 / math.pi
+
+PF_DT, PF_A_DET, PF_LEAD_ON, PF_A_LEAD, PF_LEAD, PF_ISO_ONLY, PF_SURF_MON = 0, 1, 2, 3, 4, 5, 6
+PF_GAIN_ON, PF_GAIN_W, PF_XMIN2, PF_MISMATCH, PF_FAIL_FRAMES, PF_REALLOC, PF_HAS_SYNC = 7, 8, 9, 10, 11, 12, 13
+PF_TPINV = 14
+PF_SURF_CH = 32
+PF_T = 38
+PF_NNAS = 56
+PF_DET = 65
+PF_GDET = 74
+PF_SDET = 83
+PF_AN = 101
+PF_SYNC = 105
+PF_SACT_LEN = 111
+PF_ACT = 112
+N_PF = PF_ACT + nk.N_PACT(N_SURF)
+
+SF_NNAS = 0
+SF_DET = 57
+SF_GDET = 66
+SF_SDET = 75
+SF_AN = 93
+SF_SYNC = 102
+SF_PRIMED = 121
+SF_FAILED_CH = 122
+SF_M_PREV = 125
+SF_M_DET = 128
+SF_RHO_DET = 131
+SF_MDOT = 134
+SF_PREV_ALARM = 137
+SF_E_CMD = 140
+SF_E_NOM = 146
+SF_POS_COUNT = 152
+SF_SURF_ALARM = 158
+SF_SURF_FAILED = 164
+SF_U_SENT = 170
+SF_SXY = 176
+SF_SXX = 179
+SF_GAIN_ERR = 182
+SF_GAIN_ALARM = 185
+SF_U_MODEL = 188
+SF_U_NOM_MODEL = 194
+SF_RESID = 200
+SF_ACT_CMD = 203
+N_SF_BASE = SF_ACT_CMD
+
+F_ANY = 0
+F_ALARM_ON = 1
+F_ALARM_OFF = 4
+F_MDET = 7
+F_ISO = 10
+F_ISO_MASK = 11
+F_SURF_ON = 12
+F_SURF_E = 18
+F_SURF_DECL = 24
+F_SURF_POS = 30
+F_GAIN_ON = 36
+F_GAIN_STAT = 39
+F_AN_RESULT = 42
+F_AN_SURF = 45
+F_ERROR = 48
+F_ERROR_CH = 49
+N_FLAGS = 50
+
+AN_NONE, AN_NO_REALLOC, AN_DECLARED, AN_ALREADY = 0, 1, 2, 3
+ERR_NNAS, ERR_DETECTOR, ERR_COMPENSATE, ERR_SURF_DETECTOR, ERR_GAIN_DETECTOR = 1, 2, 3, 4, 5
+
+
+# ------------------------------------------------------------------ packing (Python side)
+def pack_active_ftc(ctrl) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """``(Pn, Sn, Pf, Sf)`` of a Python :class:`~aftc_flight.controllers.active_ftc.ActiveFTCController`
+    in its current state (normally right after ``reset()``); ``Pn, Sn`` from :func:`.ndi_kernel.pack_ndi`.
+
+    Raises
+    ------
+    TypeError
+        Not an ActiveFTCController.
+    ValueError
+        A configuration the kernel does not cover (channel count, surface count, NNAS m/n).
+    """
+    from ..controllers.active_ftc import ActiveFTCController
+    if not isinstance(ctrl, ActiveFTCController):
+        raise TypeError(f"pack_active_ftc needs an ActiveFTCController, got {type(ctrl).__name__}")
+    n = len(ctrl.allocator.config.surfaces)
+    if n != N_SURF or len(ctrl.channels) != 3:
+        raise ValueError(f"compiled active FTC needs 3 channels and {N_SURF} surfaces, "
+                         f"got {len(ctrl.channels)} and {n}")
+    pn, sn = nk.pack_ndi(ctrl)
+    fdi, dt = ctrl.fdi, ctrl.dt_s
+    pa_act, sa_cmd = nk.pack_actuator(ctrl.act_model)
+    pa_nom, sa_nom = nk.pack_actuator(ctrl.act_nominal)
+    if not np.array_equal(pa_act, pa_nom):
+        raise ValueError("compiled active FTC: the two onboard actuator models differ")
+    lact = sa_cmd.shape[0]
+    pf = np.zeros(N_PF)
+    pf[PF_DT] = dt
+    pf[PF_A_DET] = dt / (fdi.detection_filter_s + dt)
+    pf[PF_LEAD_ON] = 1.0 if fdi.actuator_lead else 0.0
+    pf[PF_A_LEAD] = dt / (fdi.lead_filter_s + dt)
+    pf[PF_LEAD] = ctrl.actuator[0] + ctrl.actuator[1] + dt
+    pf[PF_ISO_ONLY] = 1.0 if fdi.compensate == "isolated" else 0.0
+    pf[PF_SURF_MON] = 1.0 if fdi.surface_monitor else 0.0
+    pf[PF_GAIN_ON] = 1.0 if fdi.gain_window_s > 0 else 0.0
+    pf[PF_GAIN_W] = (1.0 - dt / fdi.gain_window_s) if fdi.gain_window_s > 0 else 0.0
+    pf[PF_XMIN2] = fdi.gain_min_deflection_rad ** 2
+    pf[PF_MISMATCH] = fdi.surface_mismatch_rad
+    pf[PF_FAIL_FRAMES] = ctrl._fail_frames
+    pf[PF_REALLOC] = 1.0 if ctrl.reallocation else 0.0
+    pf[PF_HAS_SYNC] = 1.0 if ctrl._sync is not None else 0.0
+    pf[PF_TPINV:PF_TPINV + 18] = np.asarray(ctrl._t_pinv, dtype=float).ravel()
+    pf[PF_SURF_CH:PF_SURF_CH + 6] = ctrl._surf_ch
+    pf[PF_T:PF_T + 18] = np.asarray(ctrl.allocator.ganging, dtype=float).ravel()
+    p_nn, s_nn = fk.pack_nnas(ctrl.nnas)
+    p_det, s_det = fk.pack_detector(ctrl.detector)
+    p_gdet, s_gdet = fk.pack_detector(ctrl._gain_detector)
+    p_sdet, s_sdet = fk.pack_detector(ctrl._surf_detector)
+    p_an, s_an = fk.pack_analyzer(ctrl.analyzer)
+    p_sy, s_sy = fk.pack_sync(ctrl._sync, 6)
+    pf[PF_NNAS:PF_NNAS + 9] = p_nn
+    pf[PF_DET:PF_DET + 9] = p_det
+    pf[PF_GDET:PF_GDET + 9] = p_gdet
+    pf[PF_SDET:PF_SDET + 18] = p_sdet
+    pf[PF_AN:PF_AN + 4] = p_an
+    pf[PF_SYNC:PF_SYNC + 6] = p_sy
+    pf[PF_SACT_LEN] = lact
+    pf[PF_ACT:PF_ACT + pa_act.shape[0]] = pa_act
+    sf = np.zeros(N_SF_BASE + 2 * lact)
+    sf[SF_NNAS:SF_NNAS + 57] = s_nn
+    sf[SF_DET:SF_DET + 9] = s_det
+    sf[SF_GDET:SF_GDET + 9] = s_gdet
+    sf[SF_SDET:SF_SDET + 18] = s_sdet
+    sf[SF_AN:SF_AN + 9] = s_an
+    sf[SF_SYNC:SF_SYNC + 19] = s_sy
+    sf[SF_PRIMED] = 1.0 if ctrl._primed else 0.0
+    sf[SF_FAILED_CH:SF_FAILED_CH + 3] = ctrl._failed_ch
+    sf[SF_M_PREV:SF_M_PREV + 3] = ctrl._m_prev
+    sf[SF_M_DET:SF_M_DET + 3] = ctrl._m_det
+    sf[SF_RHO_DET:SF_RHO_DET + 3] = ctrl._rho_det
+    sf[SF_MDOT:SF_MDOT + 3] = ctrl._mdot
+    sf[SF_PREV_ALARM:SF_PREV_ALARM + 3] = ctrl._prev_alarm
+    sf[SF_E_CMD:SF_E_CMD + 6] = ctrl._e_cmd
+    sf[SF_E_NOM:SF_E_NOM + 6] = ctrl._e_nom
+    sf[SF_POS_COUNT:SF_POS_COUNT + 6] = ctrl._pos_count
+    sf[SF_SURF_ALARM:SF_SURF_ALARM + 6] = ctrl._surf_alarm
+    sf[SF_SURF_FAILED:SF_SURF_FAILED + 6] = ctrl._surf_failed
+    sf[SF_U_SENT:SF_U_SENT + 6] = ctrl._u_sent
+    sf[SF_SXY:SF_SXY + 3] = ctrl._sxy
+    sf[SF_SXX:SF_SXX + 3] = ctrl._sxx
+    sf[SF_GAIN_ERR:SF_GAIN_ERR + 3] = ctrl.gain_error
+    sf[SF_GAIN_ALARM:SF_GAIN_ALARM + 3] = ctrl._gain_alarm
+    sf[SF_U_MODEL:SF_U_MODEL + 6] = ctrl._u_model
+    sf[SF_U_NOM_MODEL:SF_U_NOM_MODEL + 6] = ctrl._u_nom_model
+    sf[SF_RESID:SF_RESID + 3] = ctrl.last_residual
+    sf[SF_ACT_CMD:SF_ACT_CMD + lact] = sa_cmd
+    sf[SF_ACT_CMD + lact:SF_ACT_CMD + 2 * lact] = sa_nom
+    return pn, sn, pf, sf
+
+
+# ------------------------------------------------------------------ the step
+@numba.njit(cache=True)
+def _surface_monitor(pf, sf, t_s, meas, alarms, flags):
+    r"""Step 6 of the reference (``ActiveFTCController._surface_monitor``): per-surface position
+    residuals :math:`e_j = \delta_{j,meas} - \mathrm{act}(u_j)` and :math:`e^{nom}_j` through the
+    onboard actuator model (4.30), low-passed like M; their detector ORs the channel alarm; both above
+    the mismatch for the failure window flag the surface for declaration (done by the caller, in
+    surface order, after this function: ``flags[F_SURF_DECL + j]`` = 1 marks candidates).
+
+    Returns the detector's error code (0 ok).
+    """
+    a = pf[PF_A_DET]
+    thr = pf[PF_MISMATCH]
+    for j in range(N_SURF):
+        pos = meas[M_SURF + j]
+        ec = sf[SF_E_CMD + j]
+        en = sf[SF_E_NOM + j]
+        ec += a * ((pos - sf[SF_U_MODEL + j]) - ec)
+        en += a * ((pos - sf[SF_U_NOM_MODEL + j]) - en)
+        sf[SF_E_CMD + j] = ec
+        sf[SF_E_NOM + j] = en
+        if abs(ec) > thr and abs(en) > thr:
+            sf[SF_POS_COUNT + j] += 1.0
+        else:
+            sf[SF_POS_COUNT + j] = 0.0
+    s_al = np.empty(N_SURF)
+    err = fk.detector_step(pf[PF_SDET:PF_SDET + 18], sf[SF_SDET:SF_SDET + 18], t_s,
+                           sf[SF_E_CMD:SF_E_CMD + N_SURF], s_al)
+    if err:
+        return err
+    for j in range(N_SURF):
+        i = int(pf[PF_SURF_CH + j])
+        on = s_al[j] != 0.0
+        if on and i >= 0:
+            alarms[i] = 1.0
+        if on and sf[SF_SURF_ALARM + j] == 0.0:
+            flags[F_SURF_ON + j] = 1.0
+            flags[F_SURF_E + j] = sf[SF_E_CMD + j]
+            flags[F_ANY] += 1.0
+        sf[SF_SURF_ALARM + j] = s_al[j]
+    return 0
+
+
+@numba.njit(cache=True)
+def _declare_surface(pn, sn, sf, j, i, meas, flags):
+    """``ActiveFTCController._declare_surface``: surface j failed, channel i's compensation off, the
+    allocator holds j at its measured position with its last command frozen (:func:`.ndi_kernel.declare_failed`)."""
+    sf[SF_SURF_FAILED + j] = 1.0
+    if i >= 0:
+        sf[SF_FAILED_CH + i] = 1.0
+    nk.declare_failed(sn[nk.S_ALLOC:nk.S_ALLOC_END], j, False, 0.0, True, sf[SF_U_SENT + j])
+    flags[F_SURF_POS + j] = meas[M_SURF + j]
+    flags[F_ANY] += 1.0
+
+
+@numba.njit(cache=True)
+def _gain_monitor(pf, sf, t_s, est, alarms, flags):
+    r"""Step 7 (``ActiveFTCController._gain_monitor``): exponentially weighted least squares of the NNAS
+    estimate on the channel deflection :math:`x = T^{+} u_m`,
+
+    .. math:: \hat\theta_c = \frac{\sum_k w^{N-k} M_{c,k} x_{c,k}}{\sum_k w^{N-k} x_{c,k}^2},\quad w = 1 - \Delta t/T_w,
+
+    valid once the weighted rms deflection reaches the minimum; its detector ORs the channel alarm
+    (unless the channel is declared failed). Returns the detector's error code.
+    """
+    w = pf[PF_GAIN_W]
+    xmin2 = pf[PF_XMIN2]
+    stat = np.zeros(3)
+    xs = pf[PF_TPINV:PF_TPINV + 3 * N_SURF].copy().reshape((3, N_SURF)) @ sf[SF_U_MODEL:SF_U_MODEL + N_SURF].copy()
+    for i in range(3):
+        x = xs[i]
+        e = est[i] if math.isfinite(est[i]) else 0.0
+        sxy = w * sf[SF_SXY + i] + e * x
+        sxx = w * sf[SF_SXX + i] + x * x
+        sf[SF_SXY + i] = sxy
+        sf[SF_SXX + i] = sxx
+        if sxx * (1.0 - w) >= xmin2:
+            sf[SF_GAIN_ERR + i] = sxy / sxx
+            stat[i] = sf[SF_GAIN_ERR + i]
+    g_al = np.empty(3)
+    err = fk.detector_step(pf[PF_GDET:PF_GDET + 9], sf[SF_GDET:SF_GDET + 9], t_s, stat, g_al)
+    if err:
+        return err
+    for i in range(3):
+        if g_al[i] != 0.0 and sf[SF_FAILED_CH + i] == 0.0:
+            alarms[i] = 1.0
+            if sf[SF_GAIN_ALARM + i] == 0.0:
+                flags[F_GAIN_ON + i] = 1.0
+                flags[F_GAIN_STAT + i] = stat[i]
+                flags[F_ANY] += 1.0
+        sf[SF_GAIN_ALARM + i] = g_al[i]
+    return 0
+
+
+@numba.njit(cache=True)
+def _analyze(pn, sn, pf, sf, t_s, alarms, meas, flags):
+    """``ActiveFTCController._analyze``: Algorithm 1 on the filtered ρ (non-finite → 0), then the
+    reconfiguration of each newly declared channel: the surface of the channel that departs most from
+    the actuator model is declared, unless none departs by the mismatch (compensation off only)."""
+    rho = np.empty(3)
+    for i in range(3):
+        x = sf[SF_RHO_DET + i]
+        rho[i] = x if math.isfinite(x) else 0.0
+    newly = np.empty(3)
+    fk.analyzer_step(pf[PF_AN:PF_AN + 4], sf[SF_AN:SF_AN + 9], t_s, alarms, rho, newly)
+    for i in range(3):
+        if newly[i] == 0.0:
+            continue
+        best = -1.0
+        j = 0
+        for k in range(N_SURF):
+            mm = abs(meas[M_SURF + k] - sf[SF_U_MODEL + k]) * (1.0 if abs(pf[PF_T + 3 * k + i]) > 0.0 else 0.0)
+            if mm > best:  # first maximum, as numpy.argmax
+                best = mm
+                j = k
+        sf[SF_FAILED_CH + i] = 1.0
+        flags[F_AN_SURF + i] = j
+        if best < pf[PF_MISMATCH]:
+            flags[F_AN_RESULT + i] = AN_NO_REALLOC
+            flags[F_ANY] += 1.0
+        elif sf[SF_SURF_FAILED + j] != 0.0:
+            flags[F_AN_RESULT + i] = AN_ALREADY  # no Event
+        else:
+            flags[F_AN_RESULT + i] = AN_DECLARED
+            _declare_surface(pn, sn, sf, j, i, meas, flags)
+
+
+@numba.njit(cache=True)
+def active_ftc_step(pn, sn, pf, sf, meas, cmd, out, flags):
+    r"""One step of the active FTC (``ActiveFTCController.step``, module docstring of
+    :mod:`aftc_flight.controllers.active_ftc`), seed eqs. (4.20) (residual), (3.3)–(3.26) (NNAS),
+    (4.29) (compensation :math:`v = g_{in}^{-1}(\dot\omega_d - f_{in}) - M`), (4.23) (ganged inversion),
+    (4.24)–(4.27) (NDI loops), (4.30) (actuator models) and Algorithm 1 (fault analyzer).
+
+    Writes ``out`` (:mod:`.layout`: surfaces, throttle, rate commands, M, alarms, failed flags,
+    residual) and ``flags`` (module docstring). On ``flags[F_ERROR] != 0`` the step stopped where the
+    reference raises (``out`` is then incomplete); :class:`CompiledActiveFTC` raises the same error.
+    """
+    for k in range(N_FLAGS):
+        flags[k] = 0.0
+    t_s = meas[0]
+    wc = np.empty(3)
+    nk.rate_command(pn, sn, meas, cmd, wc)
+    f_in = np.empty(3)
+    b = np.empty((3, N_SURF))
+    nk.onboard_inner(pn, meas, f_in, b)
+    g_in = np.empty((3, 3))
+    nk.ganged_gin(pn[nk.P_ALLOC:nk.P_ALLOC_END], b, g_in)
+    # 1. residual (4.20) with the modelled surface positions
+    # matrix products through numba's BLAS call, the one numpy's ``@`` makes: same rounding
+    bu = b @ sf[SF_U_MODEL:SF_U_MODEL + N_SURF].copy()
+    bn = b @ sf[SF_U_NOM_MODEL:SF_U_NOM_MODEL + N_SURF].copy()
+    pp = np.empty(6)
+    for i in range(3):
+        pp[i] = f_in[i] + bu[i]
+        pp[3 + i] = f_in[i] + bn[i]
+    if pf[PF_HAS_SYNC] != 0.0:
+        if sf[SF_PRIMED] == 0.0:
+            fk.sync_reset(pf[PF_SYNC:PF_SYNC + 6], sf[SF_SYNC:SF_SYNC + 19], pp)
+        q = np.empty(6)
+        fk.sync_step(pf[PF_SYNC:PF_SYNC + 6], sf[SF_SYNC:SF_SYNC + 19], pp, q)
+        pp[:] = q
+    sf[SF_PRIMED] = 1.0
+    g_inv = np.empty((3, 3))
+    inv_ok = nk.inv3(g_in, g_inv)
+    r = np.empty(3)
+    r_rem = np.empty(3)
+    if inv_ok:
+        d1 = np.empty(3)
+        d2 = np.empty(3)
+        for i in range(3):
+            d1[i] = meas[M_PDOT + i] - pp[i]
+            d2[i] = meas[M_PDOT + i] - pp[3 + i]
+        nk.mul3(g_inv, d1, r)
+        nk.mul3(g_inv, d2, r_rem)
+    else:
+        for i in range(3):
+            r[i] = math.nan
+            r_rem[i] = math.nan
+    for i in range(3):
+        sf[SF_RESID + i] = r[i]
+    # 2. NNAS, 3. detection
+    est = np.empty(3)
+    err = fk.nnas_bank_step(pf[PF_NNAS:PF_NNAS + 9], sf[SF_NNAS:SF_NNAS + 57], r, est)
+    if err:
+        flags[F_ERROR] = ERR_NNAS
+        flags[F_ERROR_CH] = err - 1
+        return
+    a_det = pf[PF_A_DET]
+    for i in range(3):
+        e = est[i]
+        x = r_rem[i]
+        md = sf[SF_M_DET + i]
+        rd = sf[SF_RHO_DET + i]
+        sf[SF_M_DET + i] = md + a_det * ((e if math.isfinite(e) else md) - md)
+        sf[SF_RHO_DET + i] = rd + a_det * ((x if math.isfinite(x) else rd) - rd)
+        flags[F_MDET + i] = sf[SF_M_DET + i]
+    alarms = np.empty(3)
+    err = fk.detector_step(pf[PF_DET:PF_DET + 9], sf[SF_DET:SF_DET + 9], t_s, sf[SF_M_DET:SF_M_DET + 3],
+                           alarms)
+    if err:
+        flags[F_ERROR] = ERR_DETECTOR
+        flags[F_ERROR_CH] = err - 1
+        return
+    mask = 0
+    for i in range(3):
+        if alarms[i] != 0.0:
+            mask += 1 << i
+    flags[F_ISO_MASK] = mask
+    if pf[PF_SURF_MON] != 0.0:
+        err = _surface_monitor(pf, sf, t_s, meas, alarms, flags)
+        if err:
+            flags[F_ERROR] = ERR_SURF_DETECTOR
+            flags[F_ERROR_CH] = err - 1
+            return
+        if pf[PF_REALLOC] != 0.0:
+            for j in range(N_SURF):
+                if sf[SF_POS_COUNT + j] >= pf[PF_FAIL_FRAMES] and sf[SF_SURF_FAILED + j] == 0.0:
+                    flags[F_SURF_DECL + j] = 1.0
+                    _declare_surface(pn, sn, sf, j, int(pf[PF_SURF_CH + j]), meas, flags)
+    if pf[PF_GAIN_ON] != 0.0:
+        err = _gain_monitor(pf, sf, t_s, est, alarms, flags)
+        if err:
+            flags[F_ERROR] = ERR_GAIN_DETECTOR
+            flags[F_ERROR_CH] = err - 1
+            return
+    changed = False
+    for i in range(3):
+        if alarms[i] != sf[SF_PREV_ALARM + i]:
+            changed = True
+    if changed:
+        for i in range(3):
+            if alarms[i] != 0.0 and sf[SF_PREV_ALARM + i] == 0.0:
+                flags[F_ALARM_ON + i] = 1.0
+            elif sf[SF_PREV_ALARM + i] != 0.0 and alarms[i] == 0.0:
+                flags[F_ALARM_OFF + i] = 1.0
+        flags[F_ISO] = 1.0
+        flags[F_ANY] += 1.0
+    for i in range(3):
+        sf[SF_PREV_ALARM + i] = alarms[i]
+    # 5. fault analyzer (Algorithm 1)
+    if pf[PF_REALLOC] != 0.0:
+        _analyze(pn, sn, pf, sf, t_s, alarms, meas, flags)
+    # 4. compensation (4.29), with the actuator lead
+    est_f = np.empty(3)
+    for i in range(3):
+        est_f[i] = est[i] if math.isfinite(est[i]) else 0.0
+    m_in = np.empty(3)
+    if pf[PF_LEAD_ON] != 0.0:
+        a = pf[PF_A_LEAD]
+        lead = pf[PF_LEAD]
+        dt = pf[PF_DT]
+        for i in range(3):
+            md = sf[SF_MDOT + i]
+            md = md + a * ((est_f[i] - sf[SF_M_PREV + i]) / dt - md)
+            sf[SF_MDOT + i] = md
+            m_in[i] = est_f[i] + lead * md
+    else:
+        for i in range(3):
+            m_in[i] = est_f[i]
+    for i in range(3):
+        sf[SF_M_PREV + i] = est_f[i]
+    iso_only = pf[PF_ISO_ONLY] != 0.0
+    comp = np.empty(3)
+    for i in range(3):
+        if (sf[SF_FAILED_CH + i] != 0.0 or not math.isfinite(est[i])
+                or (iso_only and alarms[i] == 0.0)):
+            comp[i] = 0.0
+        else:
+            comp[i] = -m_in[i]
+    wd = np.empty(3)
+    nk.accel_demand(pn, meas, wc, cmd, True, wd)
+    nu = np.empty(3)
+    nk.inner_virtual(wd, f_in, nu)
+    pa = pn[nk.P_ALLOC:nk.P_ALLOC_END]
+    sa = sn[nk.S_ALLOC:nk.S_ALLOC_END]
+    surf_pos = meas[M_SURF:M_SURF + N_SURF]
+    u = np.empty(N_SURF)
+    u_nom = np.empty(N_SURF)
+    ch = np.empty(3)
+    if nk.reconfigured(sa):
+        nk.allocate(pa, sa, b, nu, surf_pos, np.zeros(3), u_nom, ch)
+        nk.allocate(pa, sa, b, nu, surf_pos, comp, u, ch)
+    else:  # seed's ganged form: u = T (g_in^-1 nu - M), eq. (4.29)
+        v = np.empty(3)
+        nk.ganged_virtual(pa, b, nu, g_inv, inv_ok, v)
+        if not (math.isfinite(v[0]) and math.isfinite(v[1]) and math.isfinite(v[2])):
+            flags[F_ERROR] = ERR_COMPENSATE
+            return
+        vc = np.empty(3)
+        for i in range(3):
+            vc[i] = v[i] - -comp[i]
+        nk.to_surfaces(pa, v, u_nom)
+        nk.to_surfaces(pa, vc, u)
+    lact = int(pf[PF_SACT_LEN])
+    pact = pf[PF_ACT:]
+    for j in range(N_SURF):
+        sf[SF_U_SENT + j] = u[j]
+    um = np.empty(N_SURF)
+    nk.actuator_step(pact, sf[SF_ACT_CMD:SF_ACT_CMD + lact], u, um)
+    nk.actuator_step(pact, sf[SF_ACT_CMD + lact:SF_ACT_CMD + 2 * lact], u_nom, sf[SF_U_NOM_MODEL:SF_U_NOM_MODEL + N_SURF])
+    for j in range(N_SURF):
+        sf[SF_U_MODEL + j] = um[j]
+        out[O_SURF + j] = u[j]
+    out[O_THROTTLE] = nk.throttle(pn, sn, meas, cmd)
+    for i in range(3):
+        out[O_WCMD + i] = wc[i]
+        out[O_FAULT_EST + i] = est[i]
+        out[O_ALARM + i] = alarms[i]
+        out[O_FAILED + i] = sf[SF_FAILED_CH + i]
+        out[O_RESIDUAL + i] = r[i]
+
+
+# ------------------------------------------------------------------ Python drop-in
+class CompiledActiveFTC:
+    """Drop-in for :class:`~aftc_flight.controllers.active_ftc.ActiveFTCController` running
+    :func:`active_ftc_step`: same constructor arguments, ``reset``/``step``/``pop_events``, the same
+    diagnostics and the same :class:`~aftc_flight.runtime.Event` objects.
+
+    The Python reference object is kept (``self.reference``) for its configuration only; the
+    kernel's state lives in ``Pn, Sn, Pf, Sf``.
+    """
+
+    name = "active-ftc"
+
+    def __init__(self, model, alloc, dt_s: float, **kwargs) -> None:
+        from ..controllers.active_ftc import ActiveFTCController
+        self._init_from(ActiveFTCController(model, alloc, dt_s, **kwargs))
+
+    @classmethod
+    def from_controller(cls, ctrl) -> "CompiledActiveFTC":
+        """Compiled twin of an ActiveFTCController in its current state (packed now; ``ctrl`` itself is
+        not advanced by :meth:`step`)."""
+        obj = cls.__new__(cls)
+        obj._init_from(ctrl)
+        return obj
+
+    def _init_from(self, ref) -> None:
+        self.reference = ref
+        self.model = ref.model
+        self.allocator = ref.allocator  # configuration only
+        self.dt_s = ref.dt_s
+        self.gains = ref.gains
+        self.fdi = ref.fdi
+        self.channels = tuple(ref.channels)
+        self.surfaces = tuple(ref.allocator.config.surfaces)
+        self.thresholds_rad = ref.thresholds_rad
+        self.persistence_s = ref.persistence_s
+        self.clear_fraction = ref.clear_fraction
+        self.actuator = ref.actuator
+        self.accel_filter = ref.accel_filter
+        self.reallocation = ref.reallocation
+        self.diagnostic_names = ref.diagnostic_names
+        self._diag_keys = ref._diag_keys
+        self.Pn, self.Sn, self.Pf, self.Sf = pack_active_ftc(ref)
+        self._meas = np.zeros(N_MEAS)
+        self._cmd = np.zeros(N_CMD)
+        self.out = np.zeros(N_OUT)
+        self.flags = np.zeros(N_FLAGS)
+        self.events: list[Event] = []
+
+    def reset(self, m: Measured, trim_surf_rad: np.ndarray, trim_throttle: float) -> None:
+        self.reference.reset(m, trim_surf_rad, trim_throttle)
+        self.Pn, self.Sn, self.Pf, self.Sf = pack_active_ftc(self.reference)
+        self.events = []
+
+    def pop_events(self) -> list[Event]:
+        ev, self.events = self.events, []
+        return ev
+
+    @property
+    def last_residual(self) -> np.ndarray:
+        return self.Sf[SF_RESID:SF_RESID + 3].copy()
+
+    @property
+    def gain_error(self) -> list[float]:
+        return self.Sf[SF_GAIN_ERR:SF_GAIN_ERR + 3].tolist()
+
+    @property
+    def failed_surfaces(self) -> tuple[str, ...]:
+        return tuple(s for j, s in enumerate(self.surfaces) if self.Sf[SF_SURF_FAILED + j])
+
+    def raise_for_flags(self, t_s: float, flags: np.ndarray) -> None:
+        """Raise the reference's ValueError when the kernel stopped on an error (``flags[F_ERROR]``)."""
+        code = int(flags[F_ERROR])
+        if code == 0:
+            return
+        i = int(flags[F_ERROR_CH])
+        if code == ERR_NNAS:
+            raise ValueError(f"NNASBank.step_estimates: non-finite residual or state on channel {i} "
+                             f"(residual {float(self.Sf[SF_RESID + i])!r})")
+        if code in (ERR_DETECTOR, ERR_SURF_DETECTOR, ERR_GAIN_DETECTOR):
+            name = (self.surfaces if code == ERR_SURF_DETECTOR else self.channels)[i]
+            raise ValueError(f"Detector.step: non-finite estimate on channel {name!r} at t={float(t_s)}")
+        raise ValueError("compensate_deflection: non-finite input")
+
+    def events_from_flags(self, t_s: float, meas, out, flags) -> list[Event]:
+        """The Events of one step from its ``flags`` (and ``out``), in the reference's order.
+
+        ``meas`` and ``out`` are accepted for the compiled loop's convenience (the values the messages
+        print are in ``flags``). Returns [] when ``flags[F_ANY] == 0``.
+        """
+        if flags[F_ANY] == 0.0:
+            return []
+        ev: list[Event] = []
+        ch, surf = self.channels, self.surfaces
+        sch = [int(x) for x in self.Pf[PF_SURF_CH:PF_SURF_CH + N_SURF]]
+        fl = flags.tolist()
+        t_s = float(t_s)
+
+        def declared(j: int, i: int, why: str) -> None:
+            c = ch[i] if i >= 0 else surf[j]
+            ev.append(Event(t_s, "failure_declared",
+                            f"{surf[j]} declared failed at {fl[F_SURF_POS + j] * RAD2DEG:.1f} deg "
+                            f"(channel {c}: {why})", c, "error"))
+            ev.append(Event(t_s, "reconfiguration",
+                            f"{surf[j]} removed from allocation, held as a known offset; "
+                            "demand reallocated to the remaining surfaces", c, "warning"))
+
+        for j in range(N_SURF):
+            if fl[F_SURF_ON + j]:
+                i = sch[j]
+                ev.append(Event(t_s, "detection", f"{surf[j]} does not follow its command (position "
+                                f"residual {fl[F_SURF_E + j] * RAD2DEG:.2f} deg)",
+                                ch[i] if i >= 0 else None, "warning"))
+        for j in range(N_SURF):
+            if fl[F_SURF_DECL + j]:
+                declared(j, sch[j], "position feedback: it neither follows the command nor the compensation")
+        for i in range(3):
+            if fl[F_GAIN_ON + i]:
+                ev.append(Event(t_s, "detection", f"{ch[i]} effectiveness "
+                                f"{100.0 * (1.0 + fl[F_GAIN_STAT + i]):.0f} % of the onboard model's "
+                                "(gain estimate)", ch[i], "warning"))
+        if fl[F_ISO]:
+            for i in range(3):
+                if fl[F_ALARM_ON + i]:
+                    ev.append(Event(t_s, "detection", f"fault alarm on {ch[i]} (|M| = "
+                                    f"{abs(fl[F_MDET + i]) * RAD2DEG:.2f} deg filtered)", ch[i], "warning"))
+                elif fl[F_ALARM_OFF + i]:
+                    ev.append(Event(t_s, "clear", f"alarm cleared on {ch[i]}", ch[i]))
+            mask = int(fl[F_ISO_MASK])
+            iso = sorted(ch[i] for i in range(3) if mask & (1 << i))
+            ev.append(Event(t_s, "isolation", "isolated: " + (", ".join(iso) or "none")))
+        for i in range(3):
+            res = int(fl[F_AN_RESULT + i])
+            if res == AN_NO_REALLOC:
+                ev.append(Event(t_s, "failure_declared",
+                                f"channel {ch[i]}: compensation did not cancel the fault, but no surface "
+                                "departs from its command; compensation switched off, no reallocation",
+                                ch[i], "error"))
+            elif res == AN_DECLARED:
+                declared(int(fl[F_AN_SURF + i]), i, "compensation did not cancel it")
+        return ev
+
+    def step(self, m: Measured, cmd: FlightCommand) -> ControlOutput:
+        """``ActiveFTCController.step`` through :func:`active_ftc_step`."""
+        out, flags = self.out, self.flags
+        meas = nk.pack_measured(m, self._meas)
+        active_ftc_step(self.Pn, self.Sn, self.Pf, self.Sf, meas, nk.pack_command(cmd, self._cmd), out, flags)
+        if flags[F_ANY] != 0.0 or flags[F_ERROR] != 0.0:
+            self.raise_for_flags(m.t_s, flags)
+            self.events.extend(self.events_from_flags(m.t_s, meas, out, flags))
+        ol = out.tolist()
+        diag = {"p_cmd_dps": ol[O_WCMD] * RAD2DEG, "q_cmd_dps": ol[O_WCMD + 1] * RAD2DEG,
+                "r_cmd_dps": ol[O_WCMD + 2] * RAD2DEG}
+        for i, (k_est, k_al, k_fl, k_r) in enumerate(self._diag_keys):
+            diag[k_est] = ol[O_FAULT_EST + i] * RAD2DEG
+            diag[k_al] = ol[O_ALARM + i]
+            diag[k_fl] = ol[O_FAILED + i]
+            diag[k_r] = ol[O_RESIDUAL + i] * RAD2DEG
+        return ControlOutput(out[O_SURF:O_SURF + N_SURF].copy(), ol[O_THROTTLE], diag)
