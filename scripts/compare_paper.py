@@ -60,7 +60,7 @@ def main(paths: list[str]) -> int:
             o = rows[other]
             if o.status != "ok":
                 continue
-            wins = [f"{ax[:-4]} {o.metrics['tracking_rmse'][ax]:.3g} < {ftc[ax]:.3g}" for ax in ftc
+            wins = [f"{ax[:-4]} {o.metrics['tracking_rmse'][ax]:.4g} < {ftc[ax]:.4g}" for ax in ftc
                     if o.metrics["tracking_rmse"][ax] < ftc[ax]]
             if wins:
                 print(f"  note: {other} beats active-ftc on " + ", ".join(wins))

@@ -85,7 +85,7 @@ class AdaptiveGains:
 
 @dataclass(frozen=True)
 class FDISettings:
-    """NNAS actuator FDI (seed eq. (4.20)) and detection settings for the YF-22 channels.
+    r"""NNAS actuator FDI (seed eq. (4.20)) and detection settings for the YF-22 channels.
 
     Thresholds are in channel deflection units (rad) and apply to the detection statistic, the NNAS
     estimate M low-passed with ``detection_filter_s`` (the seed detects on M itself; in turbulence M
@@ -123,6 +123,24 @@ class FDISettings:
     RMSE 1.51° instead of 0.59°, paper aileron μ 0.56° > 0.25°); ``actuator_lead = False`` helps α a
     little (float case 0.54° vs 0.57°) and costs the aileron cases (bias step μ 0.80° vs 0.63°,
     intermittent 2.02° vs 1.27°).
+
+    Lead filter (``lead_filter_s`` = 0.04 s, was 0.1 s): the compensation :math:`M + \tau\dot M_f`
+    with :math:`\dot M_f` the difference of M through a first-order filter of time constant
+    :math:`T_f` is the lead :math:`((T_f + \tau)s + 1)/(T_f s + 1)`, :math:`\tau` = 0.0707 s (lag +
+    delay + one frame). It inverts the actuator of eq. (4.30) only below :math:`1/T_f`; with 0.1 s
+    that is 10 rad/s, under the 12 rad/s inner-loop crossover, so the fault estimate reached the
+    surface late inside the loop's own band. :math:`T_f` = 0.04 s puts the filter pole at 25 rad/s,
+    ≈ 2× the crossover and at the actuator's own corner (1/0.0424 s = 23.6 rad/s); the
+    high-frequency gain of the lead is then (0.04 + 0.0707)/0.04 = 2.8 (1.7 before). Measured
+    (seed 7, moderate turbulence, before → after): fault-free 40 s β/α/μ 0.768/0.559/0.592 →
+    0.763/0.558/0.515°; 120 s fault-free μ lower on all of seeds 1–8 (0.59–0.66 → 0.50–0.56°),
+    zero false alarms on all eight (raw max |M| within 0.16° of before); rms surface-command rate
+    aileron/stabilator/rudder 24/22/33 → 29/25/44°/s (NDI 18/19/17, INDI 15/13/34); paper cases
+    unchanged to ±0.01° (aileron μ 0.232 → 0.222°). Faster filters go on improving μ a little
+    (T_f = 0.02 s: fault-free μ 0.48°) for a rudder rate of 59°/s and a lead gain of 4.5, noise
+    the actuators pay for: not taken. NNAS settings (R0 5e-6…2e-3, P0 1.5/15, Q 1e-4…3e-3) change
+    no realistic RMSE by more than 0.02°: the NNAS estimate follows the residual well inside the
+    loop's band, so the compensation's bandwidth is set by the residual's filters and this lead.
     """
 
     channels: tuple[str, ...] = ("aileron", "elevator", "rudder")
@@ -140,7 +158,7 @@ class FDISettings:
     compensate: str = "always"
     # compensation lead for the actuator dynamics (see aftc_flight.controllers.active_ftc)
     actuator_lead: bool = True
-    lead_filter_s: float = 0.1
+    lead_filter_s: float = 0.04
     # fault analyzer (Algorithm 1): analytic compensation first, then declare failure
     compensation_window_s: float = 0.2
     surface_mismatch_rad: float = 3.0 * DEG
