@@ -1,11 +1,24 @@
-"""Loop throughput with telemetry on (Rerun save + MAVLink at default rates) vs off.
+"""Telemetry cost: sinks' main-thread cost per delivery form, and loop throughput telemetry on / off.
 
-Runs the real YF-22 flight runner (JSBSim, active FTC) on the paper aileron scenario, alternating
-telemetry off / on so both see the same machine load, and prints steps per second and the ratio
-(target >= 0.7). With ``--synthetic`` it uses the kinematic SyntheticFlight stream instead (a much
-cheaper loop, so the ratio is a worst case).
+Modes
+-----
+``--mode sinks`` (default): a realistic 120 Hz YF-22 row stream (the names of
+``aftc_flight.flight.runner.signal_names()``, values from the kinematic SyntheticFlight) is delivered to
+each sink (Rerun save, MAVLink at default rates with a tlog, Pacer, all three) as ``step`` (a mapping
+per step, built outside the timing as a runner does once for all sinks), ``step_row`` (the reused row)
+and ``step_block`` (0.1 s blocks, the compiled loop's delivery). Prints the main thread's CPU time per
+step (``time.thread_time``: what the loop pays), and the whole process's CPU time per step including
+``finish`` (Rerun's encoder/writer threads and the final flush).
 
-Usage: python benchmarks/bench_telemetry.py [--duration S] [--repeats N] [--synthetic]
+``--mode loop``: end-to-end throughput ratio telemetry on (Rerun save + MAVLink at default rates) / off
+on the paper aileron scenario, alternating runs so both see the same machine load, for each
+``--durations``: on the compiled loop (``aftc_flight.fast.loop``) when it exists and covers the
+scenario (``covers(scenario, controller, sinks)`` is None), and on the Python flight runner
+(``--python`` or when the compiled loop is unavailable). ``--synthetic`` uses the SyntheticFlight
+stream as the "loop" instead (a cheap loop, so the ratio is a worst case).
+
+Usage: python benchmarks/bench_telemetry.py [--mode sinks|loop|all] [--duration S] [--durations 20,60]
+       [--repeats N] [--block-s 0.1] [--python] [--synthetic]
 """
 
 from __future__ import annotations
@@ -18,76 +31,275 @@ import tempfile
 import time
 from pathlib import Path
 
+import numpy as np
+
 ROOT = Path(__file__).resolve().parents[1]
 
 
-def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--duration", type=float, default=20.0, help="simulated seconds per run")
-    ap.add_argument("--repeats", type=int, default=5, help="runs per configuration (median taken)")
-    ap.add_argument("--synthetic", action="store_true", help="synthetic stream instead of JSBSim")
-    a = ap.parse_args(argv)
+# ---------------------------------------------------------------------------------------- sinks mode
+def yf22_stream(duration_s: float, dt_s: float = 1.0 / 120.0):
+    """(meta, t, rows, events, result) with the flight runner's signal names (70 at the time of writing).
 
+    Values of the names SyntheticFlight publishes come from it; the runner's extra names are filled
+    from related signals (``true_x`` = measured ``x``, ``pdot`` = finite difference of ``p``, pilot =
+    command, sensor faults = 0), so every column varies like a flight record.
+    """
+    from dataclasses import replace
+
+    from aftc_flight.flight.runner import signal_names
     from aftc_flight.telemetry import SyntheticFlight
+
+    class Capture:
+        def start(self, meta):
+            self.meta, self.t, self.rows, self.events = meta, [], [], []
+
+        def step(self, t_s, values):
+            self.t.append(t_s)
+            self.rows.append(dict(values))
+
+        def event(self, event):
+            self.events.append(event)
+
+        def finish(self, result):
+            self.result = result
+
+    cap = Capture()
+    SyntheticFlight(duration_s, dt_s).run([cap])
+    names = signal_names()
+    t = np.array(cap.t)
+    rows = np.zeros((len(t), len(names)))
+    src = {n: np.array([r[n] for r in cap.rows]) for n in cap.rows[0]}
+    for j, n in enumerate(names):
+        if n in src:
+            rows[:, j] = src[n]
+        elif n.startswith("true_") and n[5:] in src:
+            rows[:, j] = src[n[5:]]
+        elif n.endswith("dot_dps2"):
+            rows[:, j] = np.gradient(src[n[0] + "_dps"], dt_s)
+        elif n.endswith("_pilot_deg"):
+            rows[:, j] = src[n.replace("_pilot_", "_cmd_")]
+    meta = replace(cap.meta, signal_names=names, extra={"runtime_sensor_channels": ()})
+    result = replace(cap.result, signals={n: rows[:, j].copy() for j, n in enumerate(names)})
+    return meta, t, rows, cap.events, result
+
+
+def deliver(sink, form: str, meta, t, rows, events, result, block_n: int, maps=None):
+    """Deliver the stream; return (main-thread CPU s of the steps, process CPU s incl. finish, wall s)."""
+    sink.start(meta)
+    n = len(t)
+    ev = sorted(events, key=lambda e: e.t_s)
+    ev_at = np.searchsorted(t, [e.t_s - 1e-9 for e in ev])  # step index of each event
+    p0, th0, w0 = time.process_time(), time.thread_time(), time.perf_counter()
+    j = 0
+    if form == "step":
+        for i in range(n):
+            while j < len(ev) and ev_at[j] <= i:
+                sink.event(ev[j]); j += 1
+            sink.step(float(t[i]), maps[i])
+    elif form == "step_row":
+        row = [0.0] * rows.shape[1]
+        tl = t.tolist()
+        for i in range(n):
+            while j < len(ev) and ev_at[j] <= i:
+                sink.event(ev[j]); j += 1
+            row[:] = rows[i].tolist()  # the runner fills its reused row (its cost, excluded below)
+            sink.step_row(tl[i], row)
+    else:
+        for i in range(0, n, block_n):
+            k = min(block_n, n - i)
+            sink.step_block(t[i:i + k], rows[i:i + k])
+            while j < len(ev) and ev_at[j] < i + k:
+                sink.event(ev[j]); j += 1
+    th = time.thread_time() - th0
+    sink.finish(result)
+    return th, time.process_time() - p0, time.perf_counter() - w0
+
+
+def row_fill_cost(rows) -> float:
+    """Main-thread CPU of filling the reused row (subtracted from step_row: the runner pays it anyway)."""
+    row = [0.0] * rows.shape[1]
+    th0 = time.thread_time()
+    for r in rows:
+        row[:] = r.tolist()
+    return time.thread_time() - th0
+
+
+def sinks_mode(a) -> None:
+    from aftc_flight.telemetry import Pacer
     from aftc_flight.telemetry.mavlink_link import MavlinkSink
     from aftc_flight.telemetry.rerun_sink import RerunSink
 
-    if a.synthetic:
-        sf = SyntheticFlight(a.duration)
+    meta, t, rows, events, result = yf22_stream(a.duration)
+    names = meta.signal_names
+    maps = [dict(zip(names, r)) for r in rows.tolist()]
+    block_n = max(1, int(round(a.block_s / meta.dt_s)))
+    n = len(t)
+    fill = row_fill_cost(rows)
+    gcs = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    gcs.bind(("127.0.0.1", 0))
+    gcs.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 1 << 22)
+    url = f"udpout:127.0.0.1:{gcs.getsockname()[1]}"
 
-        def fly(sinks):
-            t0 = time.perf_counter()
-            res = sf.run(sinks)
-            return len(res.time_s), time.perf_counter() - t0
-        label = "SyntheticFlight (kinematic stand-in)"
-    else:
-        from aftc_flight.flight import runner
-        from aftc_flight.scenario import load_scenario
+    with tempfile.TemporaryDirectory() as tmp:
+        k = [0]
 
-        sc = load_scenario(ROOT / "scenarios/paper/aileron_triangle.yaml")
-        sc = sc.model_copy(update={"duration_s": a.duration})
+        def build(kind):
+            k[0] += 1
+            out = []
+            if kind in ("rerun", "all"):
+                out.append(RerunSink("save", path=Path(tmp) / f"{k[0]}.rrd", flush_every_s=2.0))
+            if kind in ("mavlink", "all"):
+                out.append(MavlinkSink(url, tlog_path=Path(tmp) / f"{k[0]}.tlog"))
+            if kind in ("pacer", "all"):
+                out.append(Pacer(1e9))  # never sleeps: its bookkeeping cost only
+            return out
 
-        def fly(sinks):
-            t0 = time.perf_counter()
-            res = runner.run(sc, "active-ftc", sinks=sinks)
-            if res.status != "ok":
-                print(f"run ended {res.status}: {res.message}", file=sys.stderr)
-            return len(res.time_s), time.perf_counter() - t0
-        label = "flight runner, paper aileron triangle, active-ftc, jsbsim"
+        class Fan:  # several sinks behind one (the runner loops over its sinks the same way)
+            def __init__(self, sinks):
+                self.s = sinks
+            def start(self, m):
+                [s.start(m) for s in self.s]
+            def step(self, t_s, v):
+                for s in self.s:
+                    s.step(t_s, v)
+            def step_row(self, t_s, r):
+                for s in self.s:
+                    s.step_row(t_s, r)
+            def step_block(self, t_s, r):
+                for s in self.s:
+                    s.step_block(t_s, r)
+            def event(self, e):
+                [s.event(e) for s in self.s]
+            def finish(self, r):
+                [s.finish(r) for s in self.s]
 
+        forms = ("step", "step_row", "step_block")
+        print(f"sinks: {n} steps ({a.duration:g} s at 120 Hz, {len(names)} signals), blocks of {block_n} steps "
+              f"({block_n * meta.dt_s:g} s), best of {a.repeats}; us per step")
+        print(f"{'sink':<18}" + "".join(f"{f + ' main':>16}" for f in forms) + "".join(f"{f + ' cpu':>15}" for f in forms))
+        deliver(Fan(build("all")), "step_block", meta, t, rows, events, result, block_n, maps)  # warm-up
+        for kind in ("rerun", "mavlink", "pacer", "all"):
+            main, cpu = {}, {}
+            for f in forms:
+                best_m, best_c = [], []
+                for _ in range(a.repeats):
+                    th, pc, _w = deliver(Fan(build(kind)), f, meta, t, rows, events, result, block_n, maps)
+                    if f == "step_row":
+                        th -= fill
+                        pc -= fill
+                    best_m.append(th)
+                    best_c.append(pc)
+                    while True:
+                        try:
+                            gcs.recv(65535, socket.MSG_DONTWAIT)
+                        except BlockingIOError:
+                            break
+                main[f], cpu[f] = min(best_m) / n * 1e6, min(best_c) / n * 1e6
+            label = {"rerun": "Rerun save", "mavlink": "MAVLink+tlog", "pacer": "Pacer", "all": "all three"}[kind]
+            print(f"{label:<18}" + "".join(f"{main[f]:16.2f}" for f in forms) + "".join(f"{cpu[f]:15.2f}" for f in forms))
+    gcs.close()
+    print("main = main-thread CPU in the delivery calls (what the loop pays); cpu = process CPU incl. "
+          "Rerun's threads and finish (what the machine pays)")
+
+
+# ----------------------------------------------------------------------------------------- loop mode
+def loop_mode(a) -> None:
+    from aftc_flight.telemetry.mavlink_link import MavlinkSink
+    from aftc_flight.telemetry.rerun_sink import RerunSink
+
+    durations = [float(x) for x in a.durations.split(",")]
     gcs = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)  # a listener so sends reach a socket
     gcs.bind(("127.0.0.1", 0))
     gcs.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 1 << 22)
     port = gcs.getsockname()[1]
-    off, on = [], []
-    sent = {}
-    with tempfile.TemporaryDirectory() as tmp:
-        fly([])  # warm-up: imports (rerun, pymavlink), JSBSim load
-        fly([RerunSink("save", path=Path(tmp) / "warm.rrd"), MavlinkSink(f"udpout:127.0.0.1:{port}")])
-        for k in range(a.repeats):
-            n, w = fly([])
-            off.append(n / w)
-            rr = RerunSink("save", path=Path(tmp) / f"t{k}.rrd", flush_every_s=2.0)
-            ml = MavlinkSink(f"udpout:127.0.0.1:{port}", tlog_path=Path(tmp) / f"t{k}.tlog")
-            n, w = fly([rr, ml])
-            on.append(n / w)
-            sent = ml.stats["sent"]
-            while True:
-                try:
-                    gcs.recv(65535, socket.MSG_DONTWAIT)
-                except BlockingIOError:
-                    break
-        size = (Path(tmp) / "t0.rrd").stat().st_size
+
+    def telemetry(tmp, k):
+        return [RerunSink("save", path=Path(tmp) / f"t{k}.rrd", flush_every_s=2.0),
+                MavlinkSink(f"udpout:127.0.0.1:{port}", tlog_path=Path(tmp) / f"t{k}.tlog")]
+
+    loops = []
+    if a.synthetic:
+        from aftc_flight.telemetry import SyntheticFlight
+
+        loops.append(("SyntheticFlight (kinematic stand-in)", lambda d, sinks: SyntheticFlight(d).run(sinks)))
+    else:
+        from aftc_flight.scenario import load_scenario
+
+        base = load_scenario(ROOT / "scenarios/paper/aileron_triangle.yaml")
+        fast = None
+        if not a.python:
+            try:
+                from aftc_flight.fast import loop as fast
+            except ImportError as exc:
+                print(f"compiled loop: not available ({exc}); Python flight runner only")
+        if fast is not None:
+            with tempfile.TemporaryDirectory() as tmp:
+                why = fast.covers(base, "active-ftc", telemetry(tmp, "probe"))
+            if why is None:
+                loops.append(("compiled loop (aftc_flight.fast.loop), paper aileron triangle, active-ftc",
+                              lambda d, sinks: fast.run(base.model_copy(update={"duration_s": d}), "active-ftc",
+                                                        sinks=sinks)))
+            else:
+                print(f"compiled loop: does not cover the scenario with telemetry: {why}")
+        if a.python or not loops:
+            from aftc_flight.flight import runner
+
+            loops.append(("Python flight runner, paper aileron triangle, active-ftc",
+                          lambda d, sinks: runner.run(base.model_copy(update={"duration_s": d}), "active-ftc",
+                                                      sinks=sinks)))
+
+    for label, fly in loops:
+        for d in durations:
+            off, on, sent, size = [], [], {}, 0
+            with tempfile.TemporaryDirectory() as tmp:
+                def timed(sinks):
+                    t0 = time.perf_counter()
+                    res = fly(d, sinks)
+                    if res.status != "ok":
+                        print(f"run ended {res.status}: {res.message}", file=sys.stderr)
+                    return len(res.time_s) / (time.perf_counter() - t0)
+
+                timed([])  # warm-up: imports, JSBSim load, compiled kernels
+                timed(telemetry(tmp, "warm"))
+                for k in range(a.repeats):
+                    off.append(timed([]))
+                    sinks = telemetry(tmp, k)
+                    on.append(timed(sinks))
+                    sent = sinks[1].stats["sent"]
+                    while True:
+                        try:
+                            gcs.recv(65535, socket.MSG_DONTWAIT)
+                        except BlockingIOError:
+                            break
+                size = (Path(tmp) / "t0.rrd").stat().st_size
+            m_off, m_on = statistics.median(off), statistics.median(on)
+            print(f"loop: {label}, {d:g} s simulated, {a.repeats} runs each, alternating")
+            print(f"  telemetry off          : {m_off:8.0f} steps/s  ({1e6 / m_off:6.1f} us/step; runs: {', '.join(f'{x:.0f}' for x in off)})")
+            print(f"  Rerun save + MAVLink   : {m_on:8.0f} steps/s  ({1e6 / m_on:6.1f} us/step; runs: {', '.join(f'{x:.0f}' for x in on)})")
+            print(f"  throughput ratio on/off: {m_on / m_off:8.3f}  (medians; target >= 0.7)")
+            print(f"  ratio of best runs     : {max(on) / max(off):8.3f}  (least disturbed by other load)")
+            print(f"  added cost per step    : {(1 / m_on - 1 / m_off) * 1e6:8.1f} us")
+            print(f"  MAVLink frames per run : {sum(sent.values())} ({', '.join(f'{k} {v}' for k, v in sorted(sent.items()))})")
+            print(f"  .rrd size per run      : {size / 1e6:.2f} MB")
     gcs.close()
-    m_off, m_on = statistics.median(off), statistics.median(on)
-    print(f"loop: {label}, {a.duration:g} s simulated, {a.repeats} runs each, alternating")
-    print(f"telemetry off            : {m_off:8.0f} steps/s  (runs: {', '.join(f'{x:.0f}' for x in off)})")
-    print(f"Rerun save + MAVLink     : {m_on:8.0f} steps/s  (runs: {', '.join(f'{x:.0f}' for x in on)})")
-    print(f"throughput ratio on/off  : {m_on / m_off:8.3f}  (medians; target >= 0.7)")
-    print(f"ratio of best runs       : {max(on) / max(off):8.3f}  (least disturbed by other load)")
-    print(f"added cost per step      : {(1 / m_on - 1 / m_off) * 1e6:8.1f} us")
-    print(f"MAVLink frames per run   : {sum(sent.values())} ({', '.join(f'{k} {v}' for k, v in sorted(sent.items()))})")
-    print(f".rrd size per run        : {size / 1e6:.2f} MB")
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--mode", choices=("sinks", "loop", "all"), default="sinks")
+    ap.add_argument("--duration", type=float, default=20.0, help="simulated seconds of the sinks-mode stream")
+    ap.add_argument("--durations", default="20,60", help="simulated seconds per loop-mode run, comma separated")
+    ap.add_argument("--repeats", type=int, default=3, help="runs per configuration")
+    ap.add_argument("--block-s", type=float, default=0.1, help="block length for step_block (sim s)")
+    ap.add_argument("--python", action="store_true", help="loop mode: also/only the Python flight runner")
+    ap.add_argument("--synthetic", action="store_true", help="loop mode: SyntheticFlight instead of JSBSim")
+    a = ap.parse_args(argv)
+    if a.duration <= 0 or a.repeats < 1 or a.block_s <= 0:
+        ap.error("--duration and --block-s must be > 0 and --repeats >= 1")
+    if a.mode in ("sinks", "all"):
+        sinks_mode(a)
+    if a.mode in ("loop", "all"):
+        loop_mode(a)
     return 0
 
 

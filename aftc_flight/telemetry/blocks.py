@@ -8,6 +8,9 @@ points, MAVLink messages), so a block and its rows one by one give the same stre
 
 from __future__ import annotations
 
+from bisect import bisect_left
+from typing import Sequence
+
 import numpy as np
 
 from .errors import TelemetryError
@@ -48,7 +51,8 @@ def check_block(t_s: object, rows: object, n_signals: int, last_t_s: float) -> t
     return t, r
 
 
-def schedule_picks(t_s: np.ndarray, next_t_s: float, period_s: float, eps_s: float) -> tuple[list[int], float]:
+def schedule_picks(t_s: Sequence[float], next_t_s: float, period_s: float,
+                   eps_s: float) -> tuple[list[int], float]:
     """Indices of the steps a decimated stream publishes, and the next due time.
 
     The per-step rule, applied to each step time ``t`` in order: publish when ``t >= next - eps``, then
@@ -57,10 +61,10 @@ def schedule_picks(t_s: np.ndarray, next_t_s: float, period_s: float, eps_s: flo
 
     Parameters
     ----------
-    t_s : ndarray, shape (k,)
-        Non-decreasing step times.
+    t_s : sequence of float, shape (k,)
+        Non-decreasing step times (a list is fastest; an array is converted).
     next_t_s : float
-        Due time of the next publication before this block.
+        Due time of the next publication before these steps.
     period_s : float
         Publication period (``inf`` = never again after the next one).
     eps_s : float
@@ -70,16 +74,16 @@ def schedule_picks(t_s: np.ndarray, next_t_s: float, period_s: float, eps_s: flo
     -------
     (picks, next_t_s) : tuple of (list of int, float)
     """
+    tl = t_s.tolist() if isinstance(t_s, np.ndarray) else t_s
     picks: list[int] = []
-    k = t_s.shape[0]
+    k = len(tl)
     i = 0
     nxt = float(next_t_s)
     while i < k:
-        j = i + int(np.searchsorted(t_s[i:], nxt - eps_s, side="left"))
+        j = bisect_left(tl, nxt - eps_s, i)
         if j >= k:
             break
-        tj = float(t_s[j])
         picks.append(j)
-        nxt = max(nxt + period_s, tj)
+        nxt = max(nxt + period_s, tl[j])
         i = j + 1
     return picks, nxt

@@ -31,6 +31,7 @@ import numpy as np
 from ..runtime import Event, InjectedFault, RunMeta, RunResult
 from .blocks import check_block
 from .errors import TelemetryError
+from .mavlink_frames import FrameEncoder
 from .mavlink_inject import (
     MAV_RESULT_ACCEPTED, MAV_RESULT_DENIED, MAV_RESULT_TEMPORARILY_REJECTED, MAV_RESULT_UNSUPPORTED,
     InjectionSettings, map_inject_failure,
@@ -49,6 +50,7 @@ DEFAULT_RATES_HZ: Mapping[str, float] = {
 _MSG_IDS = {"HEARTBEAT": 0, "SYS_STATUS": 1, "GPS_RAW_INT": 24, "ATTITUDE": 30, "GLOBAL_POSITION_INT": 33,
             "SERVO_OUTPUT_RAW": 36, "VFR_HUD": 74, "NAMED_VALUE_FLOAT": 251}
 _ID_TO_STREAM = {v: k for k, v in _MSG_IDS.items()}
+_ENCODE = {name: name.lower() + "_encode" for name in _MSG_IDS}  # the streamed messages' pymavlink encoders
 _MSG_AUTOPILOT_VERSION, _MSG_HOME_POSITION = 148, 242
 _SEVERITY = {"critical": 2, "error": 3, "warning": 4, "info": 6, "debug": 7}
 _EPS_S = 1e-9
@@ -179,6 +181,10 @@ class MavlinkSink:
         self._datagrams = addr.kind in ("udpin", "udpout")
         self._mav = self._ml.MAVLink(self._transport, srcSystem=system_id, srcComponent=component_id)
         self._mav.robust_parsing = True
+        try:
+            self._frames: FrameEncoder | None = FrameEncoder(self._mav, self._ml, tuple(_ENCODE))
+        except (ValueError, AttributeError, KeyError):  # no fastcrc, or a dialect without these layouts
+            self._frames = None
         self._verifier: SignatureVerifier | None = None
         if key is not None:
             ts = signing_timestamp_now(self._wall())
@@ -226,6 +232,15 @@ class MavlinkSink:
         self._state_override: int | None = None
         self._last_cmd: dict[tuple[int, int], tuple] = {}
         self.closed = False
+        # stream -> sender function (unbound: bound methods here would make a reference cycle and
+        # delay the finalizer that closes the socket of a dropped sink)
+        cls = type(self)
+        self._senders: dict[str, Callable[[Any, float, Mapping[str, float]], None]] = {
+            "HEARTBEAT": cls._send_heartbeat, "ATTITUDE": cls._send_attitude,
+            "GLOBAL_POSITION_INT": cls._send_global_position, "GPS_RAW_INT": cls._send_gps_raw,
+            "VFR_HUD": cls._send_vfr_hud, "SYS_STATUS": cls._send_sys_status,
+            "SERVO_OUTPUT_RAW": cls._send_servo, "NAMED_VALUE_FLOAT": cls._send_named_values,
+        }
 
     # ------------------------------------------------------------------ info
     @property
@@ -406,20 +421,32 @@ class MavlinkSink:
         name = msg.get_type()
         sent[name] = sent.get(name, 0) + 1
 
+    def _emit(self, name: str, args: tuple) -> None:
+        """Send a streamed message given as its ``<name>_encode`` arguments: framed by
+        :class:`.mavlink_frames.FrameEncoder` (same bytes as pymavlink, ~3x cheaper), or by pymavlink
+        when the fast framer is unavailable."""
+        if self.closed:
+            return
+        frames = self._frames
+        if frames is None:
+            self._send(getattr(self._mav, _ENCODE[name])(*args))
+            return
+        buf = frames.encode(name, args)
+        self._transport.write(buf)
+        if self._tlog is not None:
+            self._tlog.write(self._stamp_us(self._t), buf)
+        sent = self.stats["sent"]
+        sent[name] = sent.get(name, 0) + 1
+
     def _send_due(self, t_s: float, values: Mapping[str, float]) -> None:
-        senders = {
-            "HEARTBEAT": self._send_heartbeat, "ATTITUDE": self._send_attitude,
-            "GLOBAL_POSITION_INT": self._send_global_position, "GPS_RAW_INT": self._send_gps_raw,
-            "VFR_HUD": self._send_vfr_hud, "SYS_STATUS": self._send_sys_status,
-            "SERVO_OUTPUT_RAW": self._send_servo, "NAMED_VALUE_FLOAT": self._send_named_values,
-        }
+        senders = self._senders
         for name, due in self._next.items():
             if t_s >= due - _EPS_S:
                 iv = self._intervals[name]
                 self._next[name] = max(due + iv, t_s) if math.isfinite(iv) else math.inf
                 if name == "GLOBAL_POSITION_INT" or name == "GPS_RAW_INT":
                     self._update_velocity(t_s, values)
-                senders[name](t_s, values)
+                senders[name](self, t_s, values)
         self._next_any = min(self._next.values())
 
     def _system_status(self, values: Mapping[str, float]) -> int:
@@ -432,11 +459,11 @@ class MavlinkSink:
         return _STATE_ACTIVE
 
     def _send_heartbeat(self, t_s: float, values: Mapping[str, float]) -> None:
-        self._send(self._mav.heartbeat_encode(
+        self._emit("HEARTBEAT", (
             self._vehicle_type, _MAV_AUTOPILOT_GENERIC, _MODE_FLAGS, 0, self._system_status(values), 3))
 
     def _send_attitude(self, t_s: float, v: Mapping[str, float]) -> None:
-        self._send(self._mav.attitude_encode(
+        self._emit("ATTITUDE", (
             round(t_s * 1000) & 0xFFFFFFFF, _f(v, "phi_deg") * _D2R, _f(v, "theta_deg") * _D2R,
             _wrap_pi(_f(v, "psi_deg") * _D2R), _f(v, "p_dps") * _D2R, _f(v, "q_dps") * _D2R,
             _f(v, "r_dps") * _D2R))
@@ -459,7 +486,7 @@ class MavlinkSink:
         vn, ve, vd = self._vel_ned
         home_alt = self._home[2] if self._home else 0.0
         alt = _f(v, "alt_m")
-        self._send(self._mav.global_position_int_encode(
+        self._emit("GLOBAL_POSITION_INT", (
             round(t_s * 1000) & 0xFFFFFFFF, _clamp_int(_f(v, "lat_deg") * 1e7, -900000000, 900000000),
             _clamp_int(_f(v, "lon_deg") * 1e7, -1800000000, 1800000000),
             _clamp_int(alt * 1000, -2**31, 2**31 - 1), _clamp_int((alt - home_alt) * 1000, -2**31, 2**31 - 1),
@@ -470,7 +497,7 @@ class MavlinkSink:
         vn, ve, _ = self._vel_ned
         gs = math.hypot(vn, ve)
         cog = (math.degrees(math.atan2(ve, vn)) % 360.0) if gs > 0.1 else (_f(v, "psi_deg") % 360.0)
-        self._send(self._mav.gps_raw_int_encode(
+        self._emit("GPS_RAW_INT", (
             round(t_s * 1e6), 3, _clamp_int(_f(v, "lat_deg") * 1e7, -900000000, 900000000),
             _clamp_int(_f(v, "lon_deg") * 1e7, -1800000000, 1800000000),
             _clamp_int(_f(v, "alt_m") * 1000, -2**31, 2**31 - 1), 80, 120, _clamp_int(gs * 100, 0, 65534),
@@ -478,7 +505,7 @@ class MavlinkSink:
 
     def _send_vfr_hud(self, t_s: float, v: Mapping[str, float]) -> None:
         vn, ve, vd = self._vel_ned
-        self._send(self._mav.vfr_hud_encode(
+        self._emit("VFR_HUD", (
             _f(v, "vt_mps"), math.hypot(vn, ve), _clamp_int(_f(v, "psi_deg") % 360.0, 0, 359),
             _clamp_int(_f(v, "throttle") * 100.0, 0, 100), _f(v, "alt_m"), -vd))
 
@@ -491,7 +518,7 @@ class MavlinkSink:
         if active_flags(v, self.fdi, "failed"):
             health &= ~b["att_ctl"]
         errors = min(65535, self.rejected_total + self.stats["bad_data"])
-        self._send(self._mav.sys_status_encode(
+        self._emit("SYS_STATUS", (
             present, present, health, 0, 65535, -1, -1, 0, errors, 0, 0, 0, 0, 0, 0, 0))
 
     def _send_servo(self, t_s: float, v: Mapping[str, float]) -> None:
@@ -500,12 +527,12 @@ class MavlinkSink:
         if "throttle" in v:
             pwm += [0] * (7 - len(pwm)) + [_clamp_int(1000 + 1000 * _f(v, "throttle"), 1000, 2000)]
         pwm += [0] * (16 - len(pwm))
-        self._send(self._mav.servo_output_raw_encode(round(t_s * 1e6) & 0xFFFFFFFF, 0, *pwm))
+        self._emit("SERVO_OUTPUT_RAW", (round(t_s * 1e6) & 0xFFFFFFFF, 0, *pwm))
 
     def _send_named_values(self, t_s: float, v: Mapping[str, float]) -> None:
         ms = round(t_s * 1000) & 0xFFFFFFFF
         for sig, name in self._fe + self._fi:
-            self._send(self._mav.named_value_float_encode(ms, name.encode(), _f(v, sig, math.nan)))
+            self._emit("NAMED_VALUE_FLOAT", (ms, name.encode(), _f(v, sig, math.nan)))
 
     def send_statustext(self, text: str, severity: int, t_s: float, *, force: bool = False) -> None:
         """Send ``text`` as STATUSTEXT (chunked by 50 chars); at most 20 per simulated second."""
@@ -696,11 +723,7 @@ class MavlinkSink:
         stream = _ID_TO_STREAM.get(mid)
         if stream is None or self.meta is None or not math.isfinite(self._default_intervals[stream]):
             return None
-        senders = {"HEARTBEAT": self._send_heartbeat, "ATTITUDE": self._send_attitude,
-                   "GLOBAL_POSITION_INT": self._send_global_position, "GPS_RAW_INT": self._send_gps_raw,
-                   "VFR_HUD": self._send_vfr_hud, "SYS_STATUS": self._send_sys_status,
-                   "SERVO_OUTPUT_RAW": self._send_servo, "NAMED_VALUE_FLOAT": self._send_named_values}
-        return lambda: senders[stream](self._t, self._latest())
+        return lambda: self._senders[stream](self, self._t, self._latest())
 
     def _send_autopilot_version(self) -> None:
         from importlib.metadata import PackageNotFoundError, version

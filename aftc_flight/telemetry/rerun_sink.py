@@ -274,10 +274,7 @@ class RerunSink:
         )
         self._has_pose = all(x is not None for x in pose_names)
         self._pose_idx = np.array([index[x] for x in pose_names]) if self._has_pose else None
-        self._pose_t: list[float] = []
-        self._pose_rows: list[np.ndarray] = []
         self._next_pose_t = 0.0
-        self._traj: list[tuple[float, float, float]] = []
         self._next_traj_t = 0.0
         self._last_traj_pt: tuple[float, float, float] | None = None
 
@@ -285,6 +282,17 @@ class RerunSink:
             raise TelemetryError("rerun sink already finished: build one sink per run")
         self._rec.send_blueprint(self._blueprint(), make_active=True, make_default=True)
         self._scalar_desc = rr.Scalars.descriptor_scalars()
+        # (descriptor, arrow type) of the pose columns, taken from rerun's own archetype once
+        probe = {c.component_descriptor(): c.as_arrow_array().type
+                 for c in rr.Transform3D.columns(translation=np.zeros((1, 3)), quaternion=[[0.0, 0.0, 0.0, 1.0]])}
+        d_tr, d_q = rr.Transform3D.descriptor_translation(), rr.Transform3D.descriptor_quaternion()
+        self._pose_types = ((d_tr, probe[d_tr]), (d_q, probe[d_q]))
+        ctrls = self.controllers or (self.prefix,)
+        color = _PALETTE[(ctrls.index(self.prefix) if self.prefix in ctrls else 0) % len(_PALETTE)]
+        batches = {b.component_descriptor(): b.as_arrow_array()
+                   for b in rr.LineStrips3D([[(0.0, 0.0, 0.0), (1.0, 1.0, 1.0)]], colors=[color]).as_component_batches()}
+        d_s, d_c = rr.LineStrips3D.descriptor_strips(), rr.LineStrips3D.descriptor_colors()
+        self._strip_types = ((d_s, batches[d_s].type), (d_c, batches[d_c]))
         self._log_static()
         self._started = True
 
@@ -295,6 +303,27 @@ class RerunSink:
         if off is None:
             off = self._offset_cache[key] = self._pa.array(np.arange(0, n * k + 1, k, dtype=np.int32))
         return off
+
+    def _fixed_lists(self, values: np.ndarray, arrow_type: Any) -> Any:
+        """One fixed-size float32 vector per row as ``arrow_type`` (list<fixed_size_list<float32>[k]>),
+        the array ``rr.Transform3D.columns`` builds, made directly (~7x cheaper)."""
+        pa = self._pa
+        n = values.shape[0]
+        fsl = pa.FixedSizeListArray.from_arrays(
+            pa.array(np.ascontiguousarray(values, dtype=np.float32).ravel()), type=arrow_type.value_type)
+        return pa.ListArray.from_arrays(self._offsets(n, 1), fsl, type=arrow_type)
+
+    def _strip_columns(self, pts: Sequence[tuple[float, float, float]]) -> list[Any]:
+        """One row holding one line strip through ``pts`` in this run's colour: the columns of
+        ``rr.LineStrips3D([pts], colors=[color])`` (what ``rr.log`` would send), made directly."""
+        pa = self._pa
+        (d_s, ty_s), (d_c, colors) = self._strip_types
+        fsl = pa.FixedSizeListArray.from_arrays(pa.array(np.asarray(pts, dtype=np.float32).ravel()),
+                                                type=ty_s.value_type)
+        strip = pa.ListArray.from_arrays(pa.array([0, len(pts)], type=pa.int32()), fsl, type=ty_s)
+        one = pa.array([0, 1], type=pa.int32())
+        return [_ArrowColumn(d_s, pa.ListArray.from_arrays(one, strip)),
+                _ArrowColumn(d_c, pa.ListArray.from_arrays(one, colors))]
 
     def _idx(self, g: SeriesGroup) -> np.ndarray:
         return np.array([self._col_index[s] for s in g.signals])
@@ -376,24 +405,19 @@ class RerunSink:
         self.step_row(t_s, vals)
 
     def step_row(self, t_s: float, values: Sequence[float]) -> None:
-        """:meth:`step` with the values in ``RunMeta.signal_names`` order (copied; the runner reuses it)."""
+        """:meth:`step` with the values in ``RunMeta.signal_names`` order (copied; the runner reuses it).
+
+        The per-step work is a row copy and a time test: poses and trajectory points are picked from
+        the batch when it is sent (:meth:`_flush`), by the same schedule.
+        """
         n = self._n
         if n == self._cap:
             self._flush()
             n = 0
         self._last_t = t_s
         self._t[n] = t_s
-        row = self._buf[n]
-        row[:] = values
+        self._buf[n] = values
         self._n = n + 1
-        if self._has_pose and t_s >= self._next_pose_t - _EPS_S:
-            self._next_pose_t = max(self._next_pose_t + self.pose_dt_s, t_s)
-            self._pose_t.append(t_s)
-            self._pose_rows.append(row[self._pose_idx].copy())
-        if self._has_pose and t_s >= self._next_traj_t - _EPS_S:
-            self._next_traj_t = max(self._next_traj_t + self.traj_dt_s, t_s)
-            i = self._pose_idx
-            self._traj.append((row[i[0]], row[i[1]], row[i[2]]))
         if t_s >= self._next_flush_t - _EPS_S:
             self._flush()
             self._next_flush_t = t_s + self.flush_every_s
@@ -402,10 +426,9 @@ class RerunSink:
         """k consecutive steps at once (``t_s`` (k,), ``rows`` (k, n_signals) in signal order; copied).
 
         Gives the same recording as :meth:`step_row` on each row in turn: the block is cut where
-        per-step delivery would flush (every ``flush_every_s`` of simulated time, or when the batch is
-        full), and poses and trajectory points are picked by the same schedule
-        (:func:`.blocks.schedule_picks`), so entity paths, sample counts, values and the trajectory's
-        segments are equal. The cost is a few array copies per block instead of per step.
+        per-step delivery would send the batch (every ``flush_every_s`` of simulated time, or when the
+        batch is full), so entity paths, sample counts, values and the trajectory's segments are equal.
+        The cost is two array copies per block instead of a row copy per step.
         """
         t, rows = check_block(t_s, rows, self._buf.shape[1], self._last_t)
         k = t.shape[0]
@@ -419,31 +442,21 @@ class RerunSink:
                 self._flush()
                 n = 0
             end = min(k, i + self._cap - n)
-            # first step of [i, end) at which step_row would flush after storing it
-            f = i + int(np.searchsorted(t[i:end], self._next_flush_t - _EPS_S, side="left"))
-            flush = f < end
-            if flush:
-                end = f + 1
+            due = self._next_flush_t - _EPS_S
+            flush = bool(t[end - 1] >= due)
+            if flush:  # the first step of [i, end) at which step_row would send the batch
+                end = i + int(t[i:end].searchsorted(due, side="left")) + 1
             m = end - i
-            seg_t = t[i:end]
-            self._t[n:n + m] = seg_t
+            self._t[n:n + m] = t[i:end]
             self._buf[n:n + m] = rows[i:end]
             self._n = n + m
-            if self._has_pose:
-                picks, self._next_pose_t = schedule_picks(seg_t, self._next_pose_t, self.pose_dt_s, _EPS_S)
-                if picks:
-                    sel = rows[i + np.asarray(picks)]
-                    self._pose_t.extend(seg_t[picks].tolist())
-                    self._pose_rows.append(sel[:, self._pose_idx])
-                picks, self._next_traj_t = schedule_picks(seg_t, self._next_traj_t, self.traj_dt_s, _EPS_S)
-                if picks:
-                    self._traj.extend(map(tuple, rows[i + np.asarray(picks)][:, self._pose_idx[:3]].tolist()))
             if flush:
                 self._flush()
                 self._next_flush_t = float(t[end - 1]) + self.flush_every_s
             i = end
 
     def _flush(self) -> None:
+        """Send the batch: one ``send_columns`` per panel, the decimated poses, a trajectory segment."""
         n = self._n
         rr, rec = self._rr, self._rec
         if n:
@@ -464,28 +477,40 @@ class RerunSink:
                 col = _ArrowColumn(desc, pa.ListArray.from_arrays(self._offsets(n, block.shape[1]),
                                                                   pa.array(block.ravel())))
                 rec.send_columns(entity, indexes=tcol, columns=[col])
+            if self._has_pose:
+                self._send_pose(t, data)
             self.rows_logged += n
             self._n = 0
-        if self._pose_t:
-            rows = np.vstack(self._pose_rows)  # 1-D rows (step_row) and 2-D blocks (step_block)
+        self.flushes += 1
+
+    def _send_pose(self, t: np.ndarray, data: np.ndarray) -> None:
+        """Aircraft pose at ``pose_rate_hz`` and a trajectory segment at ``trajectory_rate_hz`` from the
+        batch (``t`` (n,), ``data`` (n, n_signals)); the schedules carry over from batch to batch."""
+        rr, rec = self._rr, self._rec
+        tl = t.tolist()
+        picks, self._next_pose_t = schedule_picks(tl, self._next_pose_t, self.pose_dt_s, _EPS_S)
+        if picks:
+            rows = data[picks][:, self._pose_idx]
             q = euler_to_quaternion_xyzw(*np.deg2rad(rows[:, 3:6]).T)
             ok = np.all(np.isfinite(rows), axis=1)
             if ok.any():
+                (d_tr, ty_tr), (d_q, ty_q) = self._pose_types
                 rec.send_columns(
                     f"world/{self.prefix}/aircraft",
-                    indexes=[rr.TimeColumn(TIMELINE, duration=np.array(self._pose_t)[ok])],
-                    columns=rr.Transform3D.columns(translation=rows[ok, :3], quaternion=q[ok]),
+                    indexes=[rr.TimeColumn(TIMELINE, duration=t[picks][ok])],
+                    columns=[_ArrowColumn(d_tr, self._fixed_lists(rows[ok, :3], ty_tr)),
+                             _ArrowColumn(d_q, self._fixed_lists(q[ok], ty_q))],
                 )
-            self._pose_t, self._pose_rows = [], []
-        if self._traj:
-            pts = ([self._last_traj_pt] if self._last_traj_pt is not None else []) + self._traj
+        picks, self._next_traj_t = schedule_picks(tl, self._next_traj_t, self.traj_dt_s, _EPS_S)
+        if picks:
+            new = [tuple(p) for p in data[picks][:, self._pose_idx[:3]].tolist()]
+            pts = ([self._last_traj_pt] if self._last_traj_pt is not None else []) + new
             pts = [pt for pt in pts if all(math.isfinite(c) for c in pt)]
             if len(pts) >= 2:
-                rec.set_time(TIMELINE, duration=float(self._t[max(n - 1, 0)]) if n else 0.0)
-                rec.log(f"world/{self.prefix}/trajectory", rr.LineStrips3D([pts], colors=[self._color]))
-            self._last_traj_pt = self._traj[-1]
-            self._traj = []
-        self.flushes += 1
+                rec.send_columns(f"world/{self.prefix}/trajectory",
+                                 indexes=[rr.TimeColumn(TIMELINE, duration=[tl[-1]])],
+                                 columns=self._strip_columns(pts))
+            self._last_traj_pt = new[-1]
 
     def event(self, event: Event) -> None:
         """Log an event as a TextLog line at its simulated time."""
@@ -518,7 +543,7 @@ class RerunSink:
         if rec is None:
             return
         try:
-            if self._started and (self._n or self._pose_t or self._traj):
+            if self._started and self._n:
                 self._flush()
             rec.flush(timeout_sec=10.0 if self.mode == "save" else 2.0)
         except Exception as exc:  # noqa: BLE001 - a viewer that went away must not fail the run
