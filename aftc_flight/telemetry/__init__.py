@@ -1,9 +1,21 @@
 """Live telemetry: Rerun recordings, a MAVLink 2 vehicle link, and wall-time pacing (issue 6).
 
-Every sink implements :class:`aftc_flight.runtime.Sink` (``start/step/event/finish``, plus the optional
-``step_row``: the record as a row in ``RunMeta.signal_names`` order, so the YF-22 runner builds no per-step
-mapping) and subscribes to the step records of docs/CONTRACTS.md; the core and the controllers never import Rerun or pymavlink
-(both are imported lazily, by the sink that needs them).
+Every sink implements :class:`aftc_flight.runtime.Sink` (``start/step/event/finish``) and the two optional
+delivery forms: ``step_row(t_s, row)`` (the record as a row in ``RunMeta.signal_names`` order, so the
+Python YF-22 runner builds no per-step mapping) and ``step_block(t_s, rows)`` (k steps at once, what
+the compiled loop delivers, at least every 0.1 s of simulated time). All three forms give the same
+recording and the same MAVLink stream (tested); a block costs a few array operations instead of k
+calls. The sinks subscribe to the step records of docs/CONTRACTS.md; the core and the controllers
+never import Rerun or pymavlink (both are imported lazily, by the sink that needs them).
+
+Blocks and run-time injection: a runner that delivers blocks must call ``poll_injections(t_s)`` of
+each sink that has it between blocks (after a block's ``step_block`` and its events, before computing
+the next step) and apply what comes back through the scenario fault path from the next step on; a
+failure injected from a ground station then takes effect at most one block (<= 0.1 s of simulated
+time) after MavlinkSink read it, and MavlinkSink reads inbound traffic once per block. With blocks the
+Pacer sleeps once per block, to the block's last step: placed last (as ``build_sinks`` does) the other
+sinks publish a block as soon as it is computed, so a live view runs up to one block (<= 0.1 s) ahead
+of the paced wall clock and advances in 0.1 s jumps; the average rate stays exact.
 
 Quick use
 ---------
@@ -44,7 +56,13 @@ map_inject_failure(unit, type, instance, *, servo_channels, sensor_channels, set
 load_key(path) -> bytes
     32-byte MAVLink signing key from a file (raw, hex, or passphrase -> SHA-256).
 Pacer(speed)
-    Sleeps in ``step()`` so simulated time runs at ``speed`` × wall time.
+    Sleeps in ``step()`` (once per ``step_block``) so simulated time runs at ``speed`` × wall time.
+check_block(t_s, rows, n_signals, last_t_s), schedule_picks(t_s, next_t_s, period_s, eps_s)
+    (module :mod:`.blocks`) Block validation (one-line TelemetryError) and the decimation rule
+    per-step delivery applies, evaluated over a block.
+FrameEncoder(mav, dialect, names)
+    (module :mod:`.mavlink_frames`) MAVLink 2 frames of the streamed messages, byte-equal to
+    pymavlink's, without per-frame message objects.
 TlogWriter(path)
     ``.tlog`` writer (8-byte big-endian µs timestamp + raw frame).
 SyntheticFlight(duration_s, dt_s, ...), replay_result(result, meta, sinks)

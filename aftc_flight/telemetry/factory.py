@@ -31,6 +31,13 @@ def parse_rerun_option(rerun: str | None) -> tuple[str, str | None]:
     return mode, (rest.strip() or None)
 
 
+#: Simulated seconds between Rerun batches: a viewer (spawn/connect) gets 4 updates per simulated
+#: second; a saved file is read after the run, so it gets fewer, larger batches (a Rerun send costs
+#: ~25 µs of main thread plus the writer threads' per-chunk work, whatever the batch length).
+LIVE_FLUSH_S = 0.25
+SAVE_FLUSH_S = 5.0
+
+
 def build_sinks(
     rerun: str | None,
     mavlink: str | None,
@@ -97,7 +104,7 @@ def build_sinks(
             sinks.append(RerunSink(
                 mode, path=out_dir / f"{file_stem}.rrd" if mode == "save" else None, url=url,
                 recording_id=recording_id_for(out_dir, scenario_name), controllers=controllers,
-                flush_every_s=0.25 if live else 2.0,
+                flush_every_s=LIVE_FLUSH_S if mode in ("spawn", "connect") else SAVE_FLUSH_S,
             ))
         if mavlink:
             from .mavlink_link import MavlinkSink

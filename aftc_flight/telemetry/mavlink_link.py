@@ -363,7 +363,13 @@ class MavlinkSink:
         return self._last
 
     def poll_injections(self, t_s: float) -> list[InjectedFault]:
-        """Return the failures injected since the last call (inbound serviced at ``rx_rate_hz``)."""
+        """Return the failures injected since the last call (inbound serviced at ``rx_rate_hz``).
+
+        A runner that delivers blocks (``step_block``) calls this between blocks: the inbound traffic
+        is then read at least once per block (by ``step_block`` itself) and an accepted injection
+        reaches the runner at the next block boundary, i.e. at most one block (<= 0.1 s simulated)
+        after it was read; the runner applies it from the next step on.
+        """
         self._t = max(self._t, t_s)
         if t_s >= self._next_rx - _EPS_S:
             self._next_rx = t_s + self._rx_dt_s

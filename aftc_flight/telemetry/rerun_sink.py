@@ -1,8 +1,11 @@
 """Rerun recording of a run: NED world with the aircraft pose and trajectory, time series, event log.
 
-Batching: step records are copied into a preallocated array and sent with ``send_columns`` every
-``flush_every_s`` of simulated time (one call per panel), so the per-step cost is a row copy; poses and
-the trajectory are decimated to ``pose_rate_hz`` and ``trajectory_rate_hz``.
+Batching: step records are copied into a preallocated array (a row per ``step_row``, a slice per
+``step_block``) and sent with ``send_columns`` every ``flush_every_s`` of simulated time (one call per
+panel), so the per-step cost is a row copy; poses and the trajectory are decimated to ``pose_rate_hz``
+and ``trajectory_rate_hz`` when the batch is sent (the same steps whatever the delivery form). The
+batch's fixed cost (~25 µs of main thread per panel and the writer threads' per-chunk work) is why a
+saved file gets long batches (``factory.SAVE_FLUSH_S``) and a live viewer short ones.
 
 ``compare`` writes **one recording file per controller** (``telemetry_<controller>.rrd``), all with the
 same recording id (:func:`recording_id_for`) and the controller as the first entity-path element:

@@ -1,6 +1,7 @@
 """build_sinks and the CLI hook: which sinks, where files go, default pacing, one-line errors."""
 
 import argparse
+import socket
 
 import pytest
 
@@ -24,14 +25,14 @@ def test_save_alone_runs_as_fast_as_possible(tmp_path):
     assert [type(s) for s in build_sinks("off", "udpin:127.0.0.1:0", None, None, tmp_path, "x")] == [
         MavlinkSink, Pacer]
     (s,) = build_sinks("save", None, None, None, tmp_path, "ndi")
-    assert isinstance(s, RerunSink) and s.path == tmp_path / "telemetry.rrd" and s.flush_every_s == 2.0
+    assert isinstance(s, RerunSink) and s.path == tmp_path / "telemetry.rrd" and s.flush_every_s == 5.0
 
 
 def test_a_live_link_paces_at_1x_by_default_and_speed_overrides(tmp_path):
     sinks = build_sinks("save", "udpin:127.0.0.1:0", None, None, tmp_path, "ndi")
     try:
         assert [type(s) for s in sinks] == [RerunSink, MavlinkSink, Pacer]
-        assert sinks[2].speed == 1.0 and sinks[0].flush_every_s == 0.25
+        assert sinks[2].speed == 1.0 and sinks[0].flush_every_s == 5.0  # a file: big batches, also with a link
         assert (tmp_path / "telemetry.tlog").exists()
     finally:
         close_all(sinks)
@@ -88,3 +89,20 @@ def test_cli_hook_names_files_per_controller_in_compare(tmp_path):
     with pytest.raises(Exception, match="aftc-flight: --mavlink") as ei:
         cli_sinks(bad, out_dir=tmp_path, controller="ndi", scenario=_Scenario())
     assert type(ei.value).__name__ == "BadInput"
+
+
+def test_a_viewer_gets_small_batches_a_file_big_ones(tmp_path):
+    import rerun as rr
+
+    probe = socket.socket()
+    probe.bind(("127.0.0.1", 0))
+    port = probe.getsockname()[1]
+    probe.close()
+    server = rr.RecordingStream("probe")
+    url = server.serve_grpc(grpc_port=port)
+    try:
+        sinks = build_sinks(f"connect {url}", None, None, None, tmp_path, "ndi")
+        assert isinstance(sinks[0], RerunSink) and sinks[0].flush_every_s == 0.25
+        close_all(sinks)
+    finally:
+        server.disconnect()
