@@ -11,7 +11,8 @@ plugin.FTCAutopilot(fdm, controller="active-ftc")
     (measure → control → write surface/throttle commands), then your ``fdm.run()``; ``.events``.
 runner.signal_names()      the step-record names published (CONTRACTS.md + ``*_pilot_deg``, ``true_*``,
                            ``sensor_fault_<ch>_<unit>``: what the sensor faults add to each measurement)
-runner.check_scenario(s)   ``[(loc, message)]`` of what the runner refuses before flying (link faults)
+runner.check_scenario(s)   ``[(loc, message)]`` of what the runner refuses before flying (link-fault shapes
+                           that would fly silently wrong: delay < dt/2 or < 0, dropout outside [0, 1])
 runner.build_controller    controller instance by name with the plant's documented defaults
 plant.JSBSimIO             thin JSBSim I/O: start/trim, surface commands, truth, limits, fault hooks;
                            ``JSBSimIO.create(dt, verbose=False)`` (JSBSim's banner only if verbose)
@@ -20,9 +21,15 @@ sensors.SensorModel        noise/bias, sensor faults (scenario + run-time, ``cle
                            ideal or filtered-gyro angular accelerations; sensors.Truth
 guidance.build_plan        command profiles → prefiltered commands with 1st/2nd derivatives
 faults.FaultInjector       scenario/run-time actuator faults → JSBSim FCS properties; run-time sensor
-                           faults and clears → the sensor model
+                           faults and clears → the sensor model; ``command(k, u)``: what the surfaces
+                           receive through the command links (``u`` itself without a link fault)
 faults.sensor_faults       scenario sensor faults → core SensorFault for the sensor model
-faults.unsupported_faults  scenario faults the runner cannot fly (link modes), for check_scenario
+faults.sensor_links        scenario measurement-link faults → a links.LinkBank for the sensor model
+faults.unsupported_faults  scenario faults the runner cannot fly, for check_scenario
+faults.has_link_faults     whether a fault list holds a link fault (delay, dropout)
+links.LinkBank             link faults on a group of links: ``add``, ``transmit(k, sample)``, ``clear_runtime``
+links.delay_source / dropout_source / compose_sources
+                           pure: index of the sent sample a receiver holds at each step
 metrics.flight_metrics     RMSE (4.31), detection delay, estimate RMSE, false alarms, isolation
 
 Scripts: ``scripts/compare_paper.py`` (seed-style tables), ``benchmarks/bench_closed_loop.py``.

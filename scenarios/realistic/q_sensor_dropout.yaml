@@ -1,8 +1,13 @@
 # yaml-language-server: $schema=../../schema/scenario.schema.json
 extends: ../base/yf22_realistic.yaml
+# Measured (seed 7, aftc-flight compare): alpha RMSE deg ndi 0.44, adaptive-ftc 0.58, indi 0.63,
+# active-ftc 3.84 (fault-free 0.44/0.52/0.51/0.56); beta and mu unchanged. The held q makes steps in the
+# filtered-gyro pitch acceleration; the active FTC's elevator NNAS reads them as an actuator fault and its
+# compensation disturbs the pitch axis (2 alarms). Plain NDI does not notice. With p = 0.5 nothing changes
+# for any controller (alpha 0.43-0.57).
 name: realistic-q-sensor-dropout
 description: >
-  Link fault: the pitch-rate gyro's link to the flight computer loses each sample with probability 0.5
+  Link fault: the pitch-rate gyro's link to the flight computer loses each sample with probability 0.9
   from t = 10 s to t = 30 s (the controller holds the last sample received; seeded draws), in moderate
   turbulence with gyro noise and 20 % control-effectiveness model error. The truth (true_q_dps) is not
   corrupted; sensor_fault_q_dps records the measurement error the dropout causes. The held q also feeds
@@ -10,4 +15,4 @@ description: >
 faults:
   - channel: q
     mode: dropout
-    shape: {type: step, start_s: 10, amplitude: 0.5, end_s: 30}
+    shape: {type: step, start_s: 10, amplitude: 0.9, end_s: 30}
