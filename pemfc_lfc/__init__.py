@@ -1,17 +1,29 @@
 """pemfc_lfc: the seed's PEM fuel cell (ch. 5) and two-area LFC (ch. 6) plants on the aftc_flight core.
 
 Imports numpy, scipy, ``aftc_flight.core``, ``aftc_flight.runtime`` (and, in the runners and
-``table61``, the validated scenario model); never JSBSim, Rerun or pymavlink. Design notes,
+``table61``, the validated scenario model; numba in the compiled kernels, imported on first use);
+never JSBSim, Rerun or pymavlink. Design notes,
 departures from the seed and measured figures: ``pemfc_lfc/NOTES.md``.
 
 Runners (``aftc_flight.plants`` entries ``pemfc`` and ``lfc``)
 -------------------------------------------------------------
-- ``pemfc_runner.run(scenario, controller, *, seed, sinks=(), should_stop=..., progress=None) -> RunResult``
-  controllers ``fbl``, ``active-ftc``; ``pemfc_runner.signal_names()``; ``pemfc_runner.simulate(cfg, ...)``
-  on an internal ``PEMFCRunConfig`` (``config_from_scenario(scenario, seed)``).
-- ``lfc_runner.run(scenario, controller, *, seed, sinks=(), should_stop=..., progress=None) -> RunResult``
-  controllers ``lqr``, ``resilient``; ``lfc_runner.signal_names()``; ``lfc_runner.simulate(cfg, ...)`` on
-  ``LFCRunConfig`` (``config_from_scenario``).
+- ``pemfc_runner.run(scenario, controller, *, seed, sinks=(), should_stop=..., progress=None,
+  engine="compiled") -> RunResult`` controllers ``fbl``, ``active-ftc``; ``pemfc_runner.signal_names()``;
+  on an internal ``PEMFCRunConfig`` (``config_from_scenario(scenario, seed)``): ``simulate(cfg, ...)``
+  (the Python reference loop), ``simulate_compiled(cfg, ...)`` (the numba kernel),
+  ``compiled_unsupported(cfg, sinks) -> reason | None``.
+- ``lfc_runner.run(scenario, controller, *, seed, sinks=(), should_stop=..., progress=None,
+  engine="compiled") -> RunResult`` controllers ``lqr``, ``resilient``; ``lfc_runner.signal_names()``;
+  ``simulate``, ``simulate_compiled``, ``compiled_unsupported`` on ``LFCRunConfig`` (``config_from_scenario``).
+- Engines: ``engine="compiled"`` (default) runs the whole loop in the kernel when it covers the run,
+  else the Python loop with the reason in ``RunMeta.extra["engine_fallback"]``; ``RunResult.engine``
+  and ``RunMeta.extra["engine"]`` say which ran. Both give the same numbers (bit-identical on every
+  shipped scenario, tests/pemfc_lfc/test_compiled_engines.py). Sinks, ``should_stop`` and ``progress``
+  are served between 0.1 s chunks (``should_stop`` asked per chunk, not per step); sinks polling
+  run-time injections (MAVLink) make the run fall back to Python.
+- Kernels (numba ``njit(cache=True)``, float64 arrays): ``lfc_kernel.lfc_run_steps``,
+  ``pemfc_kernel.pemfc_run_steps`` (+ ``rk4_step``), ``fdi_kernel.nnas_update`` (3.3-3.26, EKF 3.10-3.12,
+  m = n = 1), ``fdi_kernel.detector_step``, ``fdi_kernel.analyzer_step`` (Algorithm 1).
 - ``table61.table_6_1(scenario_dir=None) -> rows``, ``table61.format_table_6_1(rows)``,
   ``python -m pemfc_lfc.table61``: the seed's Table 6.1 layout, ours next to the seed's values.
 

@@ -283,3 +283,26 @@ def test_detector_and_analyzer_kernels_equal_the_core_classes():
         assert analyzer_step(t, alarm[:1], rho, an.tolerance, an_need, an_count, since, failed, dec) == -1
         assert np.array_equal(failed.astype(bool), fl)
     assert n_changes > 20 and failed[0] == 1.0 and since[0] == an.records[0].suspected_since_s
+
+
+def test_without_numba_the_runners_fall_back_to_python():
+    import subprocess
+    import sys
+    import textwrap
+
+    code = textwrap.dedent("""
+        import sys
+        sys.modules["numba"] = None  # any import of numba raises ImportError
+        from aftc_flight.scenario.model import validate_scenario
+        from pemfc_lfc import lfc_runner, pemfc_runner
+        for runner, plant, ctrl in ((lfc_runner, "lfc", "resilient"), (pemfc_runner, "pemfc", "active-ftc")):
+            sc = validate_scenario({"name": "x", "plant": plant, "duration_s": 0.5})
+            cfg = runner.config_from_scenario(sc, 0)
+            assert "numba unavailable" in runner.compiled_unsupported(cfg), plant
+            r = runner.run(sc, ctrl, seed=0)
+            assert r.status == "ok" and r.engine == "python", (plant, r.engine)
+        print("OK")
+    """)
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0, out.stderr
+    assert "OK" in out.stdout
