@@ -73,8 +73,10 @@ def covers(scenario, controller: str, sinks: Sequence = (), *, python_controller
             return f"controller {controller} has no compiled kernel"
         if controller == "active-ftc" and _ftc_module() is None:
             return "controller active-ftc has no compiled kernel (aftc_flight.fast.ftc_kernel missing)"
+    if any(getattr(f, "kind", None) == "link" or f.mode in ("delay", "dropout") for f in scenario.faults):
+        return "link faults (delay, dropout)"
     if unsupported_faults(scenario.faults):
-        return "link faults (delay, dropout) or unsupported fault modes"
+        return "unsupported fault modes"
     if any(getattr(f, "kind", None) == "sensor" for f in scenario.faults):
         return "sensor faults (not compiled)"
     if any(hasattr(s, "poll_injections") for s in sinks):
@@ -241,27 +243,35 @@ def run(scenario, controller: str, *, seed: int | None = None, sinks: Sequence =
                    extra={"seed": seed, "controller_class": type(ctrl).__name__,
                           "runtime_sensor_channels": FAULT_CHANNELS, "engine": ENGINE})
 
-    # -- compiled state --
+    # -- compiled state (one workspace array W, see loop_kernel.WORK_PARTS) --
     sp, ss, n_draw = SK.pack_sensor_params(sensors)
     noise = rng.standard_normal((n_steps + 1, n_draw)) if n_draw else np.zeros((n_steps + 1, 0))
-    pc = SK.pack_plant_constants(io.plant._origin)
-    tr = SK.truth_from_python(truth0, io._last)
-    raw = np.zeros(SK.N_RAW)
-    meas = np.zeros(L.N_MEAS)
-    cmd = np.zeros(L.N_CMD)
-    out = np.zeros(L.N_OUT)
     ip, ist, fi, fv = _pack_injector(injector, (u_min, u_max), dt)
-    evb = np.zeros(1 + 2 * max(len(injector.items), 1), dtype=np.int64)
-    wr = np.zeros(K.N_WR)
-    tab = _plan_table(plan)
-    rec = np.empty((n_steps + 1, K.N_REC))
-    ctrl_args = ()
+    parts = {"raw": np.zeros(SK.N_RAW), "pc": SK.pack_plant_constants(io.plant._origin),
+             "tr": SK.truth_from_python(truth0, io._last), "sp": sp, "ss": ss, "meas": np.zeros(L.N_MEAS),
+             "cmd": np.zeros(L.N_CMD), "out": np.zeros(L.N_OUT), "ip": ip, "ist": ist,
+             "wr": np.zeros(K.N_WR), "evb": np.zeros(1 + 2 * len(injector.items)), "fi": fi,
+             "dt": np.array([dt])}
+    ftc_events = None
     if kind == 1:
         from .ndi_kernel import pack_ndi
-        pn, sn = pack_ndi(ctrl)
-        ctrl_args = (pn, sn)
+        parts["c0"], parts["c1"] = pack_ndi(ctrl)
     elif kind == 2:
-        ctrl_args, ftc_events = ftc.loop_args(ctrl)  # noqa: F841  (wired when the FTC kernel lands)
+        ctrl_parts, ftc_events = ftc_loop_parts(ftc, ctrl)
+        parts.update(ctrl_parts)
+    w = K.build_workspace(parts)
+    if ftc_events is not None:  # the twin reads its arrays (error messages, surface channels) from W
+        ftc_events.Pn, ftc_events.Sn, ftc_events.Pf, ftc_events.Sf = (K.workspace_part(w, c)
+                                                                      for c in ("c0", "c1", "c2", "c3"))
+        ftc_flags = K.workspace_part(w, "c4")
+    raw = K.workspace_part(w, "raw")
+    meas = K.workspace_part(w, "meas")
+    out = K.workspace_part(w, "out")
+    wr = K.workspace_part(w, "wr")
+    evb = K.workspace_part(w, "evb")
+    tr = K.workspace_part(w, "tr")
+    tab = _plan_table(plan)
+    rec = np.empty((n_steps + 1, K.N_REC))
 
     for s in sinks:
         s.start(meta)
@@ -282,9 +292,9 @@ def run(scenario, controller: str, *, seed: int | None = None, sinks: Sequence =
     c0, c1, c2, c3, c4, c5 = cmd_set
     thr_set = plant.node("fcs/throttle-cmd-norm").set_double_value
     fdm_run = io.fdm.run
-    step_ndi = K.step_ndi
+    step_kernel = K.step_ndi if kind == 1 else (K.step_ftc if kind == 2 else None)
     pre = K.step_python_pre
-    post = K.post_step
+    post = K.step_python_post
     t_grid = np.arange(n_steps + 1) * dt
 
     status, msg, status_t = STATUS_OK, "completed", None
@@ -292,18 +302,16 @@ def run(scenario, controller: str, *, seed: int | None = None, sinks: Sequence =
     block0 = 0
     next_block = 0.1
     n_rec = 0
-    fresh = False
     ok = True
     for k in range(n_steps + 1):
         t_s = k * dt
-        if kind == 1:
-            code = step_ndi(k, t_s, fresh, ok, raw, pc, tr, sp, ss, noise, meas, tab, cmd, out, pn, sn,
-                            ip, ist, fi, fv, evb, wr, rec)
+        if kind:
+            code = step_kernel(k, ok, w, noise, tab, fv, rec)
         else:
-            code = pre(k, fresh, ok, raw, pc, tr, sp, ss, noise, meas, tab, cmd)
+            code = pre(k, ok, w, noise, tab)
             if code == 0:
                 o = _python_controller_step(ctrl, meas, plan.at(k), out)
-                code = post(k, t_s, 0, tr, meas, tab, out, ip, ist, fi, fv, evb, wr, rec)
+                code = post(k, w, tab, fv, rec)
                 r = rec[k]
                 d = o.diagnostics
                 for key, j in diag_cols:
@@ -324,7 +332,14 @@ def run(scenario, controller: str, *, seed: int | None = None, sinks: Sequence =
         c4(wl[4])
         c5(wl[5])
         thr_set(wl[6])
-        new_ev = pop() if pop is not None else ()
+        if pop is not None:
+            new_ev = pop()
+        elif code & K.CODE_CTRL_EVENTS:
+            t_m = float(meas[L.M_T])  # the controller's clock (Measured.t_s)
+            ftc_events.raise_for_flags(t_m, ftc_flags)
+            new_ev = ftc_events.events_from_flags(t_m, meas, out, ftc_flags)
+        else:
+            new_ev = ()
         if sinks:
             if block_mode:
                 pending.extend(new_ev)
@@ -353,7 +368,6 @@ def run(scenario, controller: str, *, seed: int | None = None, sinks: Sequence =
             break
         ok = fdm_run()
         raw[:] = [g() for g in getters]
-        fresh = True
     if block_mode and block0 < n_rec:
         _deliver_block(sinks, t_grid, rec, block0, n_rec, pending)
     events.sort(key=lambda e: e.t_s)
@@ -367,6 +381,15 @@ def run(scenario, controller: str, *, seed: int | None = None, sinks: Sequence =
     for s in sinks:
         s.finish(res)
     return res
+
+
+def ftc_loop_parts(ftc, ctrl):
+    """Workspace parts ``c0..c4`` (``Pn, Sn, Pf, Sf, flags``) of the active-FTC kernel for a reset
+    :class:`~aftc_flight.controllers.active_ftc.ActiveFTCController`, and the
+    :class:`~aftc_flight.fast.ftc_kernel.CompiledActiveFTC` twin that turns flags into Events."""
+    twin = ftc.CompiledActiveFTC.from_controller(ctrl)
+    parts = {"c0": twin.Pn, "c1": twin.Sn, "c2": twin.Pf, "c3": twin.Sf, "c4": np.zeros(ftc.N_FLAGS)}
+    return parts, twin
 
 
 def _python_controller_step(ctrl, meas, cmd, out):

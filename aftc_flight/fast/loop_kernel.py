@@ -200,7 +200,7 @@ def inject_step(k, t_s, tr, u, ip, ist, fi, fv, evb, wr):
         kk = min(k, nv - 1)
         if active and fi[m, FI_ON] == 0.0:
             fi[m, FI_ON] = 1.0
-            n = evb[0]
+            n = int(evb[0])
             evb[1 + 2 * n] = m
             evb[2 + 2 * n] = 1
             evb[0] = n + 1
@@ -211,7 +211,7 @@ def inject_step(k, t_s, tr, u, ip, ist, fi, fv, evb, wr):
                     fi[m, FI_HOLD + i] = tr[T_SURF + i] if v0 == 0.0 else fi[m, FI_VEC + i] * v0
         elif (not active) and fi[m, FI_ON] != 0.0:
             fi[m, FI_ON] = 0.0
-            n = evb[0]
+            n = int(evb[0])
             evb[1 + 2 * n] = m
             evb[2 + 2 * n] = 2
             evb[0] = n + 1
@@ -385,6 +385,48 @@ def post_step(k, t_s, kind, tr, meas, plan, out, ip, ist, fi, fv, evb, wr, rec):
 # ------------------------------------------------------------------ whole steps (one call per frame)
 from .ndi_kernel import ndi_step  # noqa: E402  (after the loop pieces it composes with)
 
+#: parts of the workspace ``W`` (one float64 array: one argument instead of twenty); the header holds
+#: (offset, length) of each part at ``W[2 i], W[2 i + 1]``; the ``fi`` part is (n_faults × FI_COLS)
+#: row-major; ``C0``..``C5`` are the controller kernel's arrays (NDI: P, S; active FTC: its own).
+WORK_PARTS = ("raw", "pc", "tr", "sp", "ss", "meas", "cmd", "out", "ip", "ist", "wr", "evb", "fi", "dt",
+              "c0", "c1", "c2", "c3", "c4", "c5")
+(H_RAW, H_PC, H_TR, H_SP, H_SS, H_MEAS, H_CMD, H_OUT, H_IP, H_IST, H_WR, H_EVB, H_FI, H_DT,
+ H_C0, H_C1, H_C2, H_C3, H_C4, H_C5) = range(len(WORK_PARTS))
+N_HEADER = 2 * len(WORK_PARTS)
+
+
+def build_workspace(parts: dict) -> np.ndarray:
+    """``W`` from ``{part name: 1-D float array}`` (missing parts are empty); see :data:`WORK_PARTS`."""
+    arrays = [np.asarray(parts.get(n, np.zeros(0)), dtype=float).ravel() for n in WORK_PARTS]
+    total = N_HEADER + sum(a.size for a in arrays)
+    w = np.zeros(total)
+    o = N_HEADER
+    for i, a in enumerate(arrays):
+        w[2 * i], w[2 * i + 1] = o, a.size
+        w[o:o + a.size] = a
+        o += a.size
+    return w
+
+
+def workspace_part(w: np.ndarray, name: str) -> np.ndarray:
+    """View of one part of ``W`` (Python side)."""
+    i = WORK_PARTS.index(name)
+    o, n = int(w[2 * i]), int(w[2 * i + 1])
+    return w[o:o + n]
+
+
+@numba.njit(cache=True)
+def part(w, h):
+    """View of part ``h`` (``H_*``) of the workspace."""
+    o = int(w[2 * h])
+    return w[o:o + int(w[2 * h + 1])]
+
+
+@numba.njit(cache=True)
+def _fi(w):
+    f = part(w, H_FI)
+    return f.reshape((f.shape[0] // FI_COLS, FI_COLS))
+
 
 @numba.njit(cache=True)
 def _load_cmd(k, plan, cmd):
@@ -394,22 +436,60 @@ def _load_cmd(k, plan, cmd):
 
 
 @numba.njit(cache=True)
-def step_python_pre(k, fresh, ok, raw, pc, tr, sp, ss, noise, meas, plan, cmd):
-    """First half of a step whose controller runs in Python: truth, checks, measurement, command."""
-    code = pre_step(fresh, ok, raw, pc, tr, sp, ss, noise[k], meas)
+def _pre(k, ok, w, noise, plan):
+    code = pre_step(k > 0, ok, part(w, H_RAW), part(w, H_PC), part(w, H_TR), part(w, H_SP), part(w, H_SS),
+                    noise[k], part(w, H_MEAS))
     if code == 0:
-        _load_cmd(k, plan, cmd)
+        _load_cmd(k, plan, part(w, H_CMD))
     return code
 
 
 @numba.njit(cache=True)
-def step_ndi(k, t_s, fresh, ok, raw, pc, tr, sp, ss, noise, meas, plan, cmd, out, pn, sn, ip, ist, fi, fv,
-             evb, wr, rec):
+def _post(k, kind, w, plan, fv, rec):
+    return post_step(k, k * part(w, H_DT)[0], kind, part(w, H_TR), part(w, H_MEAS), plan, part(w, H_OUT),
+                     part(w, H_IP), part(w, H_IST), _fi(w), fv, part(w, H_EVB), part(w, H_WR), rec)
+
+
+@numba.njit(cache=True)
+def step_python_pre(k, ok, w, noise, plan):
+    """First half of a step whose controller runs in Python: truth (from the raw reads after a frame,
+    ``k > 0``), status checks, measurement, command. Returns 0 or a ``STOP_*`` code."""
+    return _pre(k, ok, w, noise, plan)
+
+
+@numba.njit(cache=True)
+def step_python_post(k, w, plan, fv, rec):
+    """Second half of that step (the caller wrote ``out`` and writes the diagnostics into ``rec``)."""
+    return _post(k, 0, w, plan, fv, rec)
+
+
+@numba.njit(cache=True)
+def step_ndi(k, ok, w, noise, plan, fv, rec):
     """One whole frame with the NDI kernel (:func:`~aftc_flight.fast.ndi_kernel.ndi_step`, seed
     eqs. (4.23)–(4.27)) between :func:`pre_step` and :func:`post_step`. Returns the codes."""
-    code = pre_step(fresh, ok, raw, pc, tr, sp, ss, noise[k], meas)
+    code = _pre(k, ok, w, noise, plan)
     if code != 0:
         return code
-    _load_cmd(k, plan, cmd)
-    ndi_step(pn, sn, meas, cmd, out)
-    return post_step(k, t_s, 1, tr, meas, plan, out, ip, ist, fi, fv, evb, wr, rec)
+    ndi_step(part(w, H_C0), part(w, H_C1), part(w, H_MEAS), part(w, H_CMD), part(w, H_OUT))
+    return _post(k, 1, w, plan, fv, rec)
+
+
+from .ftc_kernel import F_ANY, F_ERROR, active_ftc_step  # noqa: E402
+
+
+@numba.njit(cache=True)
+def step_ftc(k, ok, w, noise, plan, fv, rec):
+    """One whole frame with the active-FTC kernel (:func:`~aftc_flight.fast.ftc_kernel.active_ftc_step`:
+    NDI (4.23)–(4.27), residual (4.20), NNAS (3.3)–(3.26), detection, Algorithm 1, compensation
+    (4.29)); workspace parts ``c0..c4`` = ``Pn, Sn, Pf, Sf, flags``. Adds ``CODE_CTRL_EVENTS`` when
+    the flags call for Events (or report an error)."""
+    code = _pre(k, ok, w, noise, plan)
+    if code != 0:
+        return code
+    flags = part(w, H_C4)
+    active_ftc_step(part(w, H_C0), part(w, H_C1), part(w, H_C2), part(w, H_C3), part(w, H_MEAS),
+                    part(w, H_CMD), part(w, H_OUT), flags)
+    code = _post(k, 2, w, plan, fv, rec)
+    if flags[F_ANY] != 0.0 or flags[F_ERROR] != 0.0:
+        code |= CODE_CTRL_EVENTS
+    return code

@@ -1,0 +1,230 @@
+"""The compiled YF-22 loop (aftc_flight.fast.loop) against the reference runner (flight.runner.run).
+
+Each case flies the same scenario, controller and seed through both and requires the same signals (to
+1e-6 in record units; in practice bit-identical), events, status (and the step it happens at), metrics and
+RunMeta. Durations are shortened with ``scenario.model_copy`` so that the whole file stays well under a
+minute including the kernels' first compile.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from aftc_flight.fast import loop
+from aftc_flight.fast.loop_kernel import REC_NAMES
+from aftc_flight.flight import runner
+from aftc_flight.runtime import InjectedFault
+from aftc_flight.scenario.model import load_scenario, validate_scenario
+
+ROOT = Path(__file__).resolve().parents[2]
+pytestmark = pytest.mark.jsbsim
+
+
+def _sc(rel: str, duration_s: float, **update):
+    sc = load_scenario(ROOT / "scenarios" / rel)
+    return sc.model_copy(update={"duration_s": duration_s, **update})
+
+
+class _Capture:
+    """A sink with step_row (copies rows), keeps the meta, the events and the finish result."""
+
+    def __init__(self):
+        self.rows, self.t, self.events, self.meta, self.result = [], [], [], None, None
+
+    def start(self, meta):
+        self.meta = meta
+
+    def step(self, t_s, values):  # pragma: no cover - step_row is used
+        raise AssertionError("step_row expected")
+
+    def step_row(self, t_s, row):
+        self.t.append(t_s)
+        self.rows.append(list(row))
+
+    def event(self, ev):
+        self.events.append(ev)
+
+    def finish(self, res):
+        self.result = res
+
+
+class _BlockCapture(_Capture):
+    def __init__(self):
+        super().__init__()
+        self.blocks = []
+
+    def step_block(self, t_s, rows):
+        self.blocks.append((np.array(t_s), np.array(rows)))
+
+
+def _events(r):
+    return [(e.t_s, e.kind, e.text, e.channel, e.severity) for e in r.events]
+
+
+def _assert_same(ref, fast, tol=1e-6):
+    assert fast.engine == "compiled" and ref.engine == "python"
+    assert (fast.status, fast.status_time_s, fast.message) == (ref.status, ref.status_time_s, ref.message)
+    assert np.array_equal(fast.time_s, ref.time_s)
+    assert list(fast.signals) == list(ref.signals)
+    worst = max(float(np.max(np.abs(fast.signals[k] - ref.signals[k]), initial=0.0)) for k in ref.signals)
+    assert worst <= tol, worst
+    assert _events(fast) == _events(ref)
+    assert fast.metrics.keys() == ref.metrics.keys()
+    _assert_close(fast.metrics, ref.metrics)
+    return worst
+
+
+def _assert_close(a, b, path="metrics"):
+    if isinstance(b, dict):
+        assert a.keys() == b.keys(), path
+        for k in b:
+            _assert_close(a[k], b[k], f"{path}.{k}")
+    elif isinstance(b, (list, tuple)):
+        assert len(a) == len(b), path
+        for i, (x, y) in enumerate(zip(a, b)):
+            _assert_close(x, y, f"{path}[{i}]")
+    elif isinstance(b, float):
+        assert (math.isnan(a) and math.isnan(b)) or a == pytest.approx(b, rel=1e-6, abs=1e-9), path
+    else:
+        assert a == b, path
+
+
+def _py_ctrl(sc, controller):
+    """Use the Python controller inside the compiled loop only where no kernel covers it."""
+    return loop.covers(sc, controller) is not None
+
+
+@pytest.mark.parametrize("controller", ["ndi", "active-ftc"])
+def test_paper_aileron_equals_reference(controller):
+    sc = _sc("paper/aileron_triangle.yaml", 14.0)  # the triangle fault is active from 10 s
+    ref_sink, fast_sink = _Capture(), _Capture()
+    ref = runner.run(sc, controller, seed=1, sinks=[ref_sink])
+    fast = loop.run(sc, controller, seed=1, sinks=[fast_sink], python_controller=_py_ctrl(sc, controller))
+    worst = _assert_same(ref, fast)
+    assert worst == 0.0 or worst <= 1e-9
+    assert ref.status == "ok" and np.max(np.abs(ref.signals["fault_true_aileron_deg"])) > 15.0
+    # sinks: same rows, same events delivered, meta equal but for the engine tag
+    assert fast_sink.t == ref_sink.t and np.array_equal(np.array(fast_sink.rows), np.array(ref_sink.rows))
+    assert _events(fast_sink.result) == _events(ref_sink.result)
+    assert [e.text for e in fast_sink.events] == [e.text for e in ref_sink.events]
+    extra = dict(fast_sink.meta.extra)
+    assert extra.pop("engine") == "compiled" and extra == dict(ref_sink.meta.extra)
+    assert fast_sink.meta.signal_names == ref_sink.meta.signal_names == REC_NAMES
+    assert (fast_sink.meta.fdi_channels, fast_sink.meta.thresholds) == (ref_sink.meta.fdi_channels,
+                                                                        ref_sink.meta.thresholds)
+
+
+def test_realistic_turbulent_filtered_derivative_equals_reference():
+    sc = _sc("realistic/aileron_bias_step.yaml", 13.0)  # noise, Dryden, filtered gyro, 20 % model error
+    assert sc.sensors.angular_accel == "filtered_gyro" and sc.environment.turbulence == "moderate"
+    ref = runner.run(sc, "active-ftc", seed=3)
+    fast = loop.run(sc, "active-ftc", seed=3, python_controller=_py_ctrl(sc, "active-ftc"))
+    _assert_same(ref, fast)
+    assert any(e.kind == "detection" for e in ref.events)
+
+
+def test_right_aileron_stuck_reallocation_events_equal():
+    sc = _sc("realistic/aileron_right_stuck.yaml", 13.5)
+    ref = runner.run(sc, "active-ftc", seed=7)
+    fast = loop.run(sc, "active-ftc", seed=7, python_controller=_py_ctrl(sc, "active-ftc"))
+    _assert_same(ref, fast)
+    kinds = [e.kind for e in fast.events]
+    assert "failure_declared" in kinds and "reconfiguration" in kinds and "fault_onset" in kinds
+
+
+def test_ndi_loss_of_control_same_status_at_the_same_step():
+    sc = _sc("paper/aileron_triangle.yaml", 18.0)
+    ref = runner.run(sc, "ndi", seed=1)
+    fast = loop.run(sc, "ndi", seed=1)
+    assert ref.status == "diverged" and "loss of control" in ref.message
+    _assert_same(ref, fast)
+    assert fast.time_s.size == ref.time_s.size
+
+
+@pytest.mark.parametrize("rel", ["realistic/stabilator_left_float.yaml", "realistic/rudder_hardover.yaml",
+                                 "realistic/aileron_intermittent.yaml", "realistic/rudder_loe.yaml"])
+def test_other_fault_modes_equal_reference_with_ndi(rel):
+    sc = _sc(rel, 14.0)
+    ref = runner.run(sc, "ndi", seed=2)
+    fast = loop.run(sc, "ndi", seed=2)
+    _assert_same(ref, fast)
+    assert any(e.kind == "fault_onset" for e in fast.events)
+
+
+def test_nonfinite_controller_output_diverges_like_the_reference(monkeypatch):
+    from aftc_flight import controllers
+    from aftc_flight.controllers.ndi import NDIController
+
+    class NaNAfterOneSecond(NDIController):
+        def step(self, m, cmd):
+            out = super().step(m, cmd)
+            if m.t_s > 1.0:
+                u = out.surf_cmd_rad.copy()
+                u[1], u[3] = math.nan, math.inf
+                return type(out)(u, out.throttle_cmd, out.diagnostics)
+            return out
+
+    monkeypatch.setitem(controllers.CONTROLLERS, "ndi", NaNAfterOneSecond)
+    sc = _sc("paper/aileron_triangle.yaml", 3.0)
+    ref = runner.run(sc, "ndi", seed=1)
+    fast = loop.run(sc, "ndi", seed=1, python_controller=True)
+    assert ref.status == "diverged" and ref.message == "non-finite controller output"
+    _assert_same(ref, fast)
+
+
+def test_deterministic_and_block_sinks():
+    sc = _sc("realistic/aileron_bias_step.yaml", 2.0)
+    a = loop.run(sc, "ndi", seed=5)
+    blk = _BlockCapture()
+    b = loop.run(sc, "ndi", seed=5, sinks=[blk])
+    assert all(np.array_equal(a.signals[k], b.signals[k]) for k in a.signals) and _events(a) == _events(b)
+    t = np.concatenate([x for x, _ in blk.blocks])
+    rows = np.concatenate([r for _, r in blk.blocks])
+    assert np.array_equal(t, a.time_s) and not blk.rows
+    assert np.array_equal(rows, np.stack([a.signals[n] for n in REC_NAMES], axis=1))
+    assert max(x[-1] - x[0] for x, _ in blk.blocks) <= 0.1 + 1e-9
+    c = loop.run(sc, "ndi", seed=6)
+    assert not np.array_equal(a.signals["p_dps"], c.signals["p_dps"])  # the seed matters (noise, gusts)
+
+
+def test_noise_block_is_the_sequential_stream():
+    from aftc_flight.fast.sensor_kernel import noise_columns
+
+    noisy, cols = noise_columns({"p": 0.1, "q": 0.1, "r": 0.1, "alpha": 0.0, "beta": 0.0, "mu": 0.0,
+                                 "phi": 0.2, "theta": 0.0, "psi": 0.0, "vt": 0.5, "alt": 0.0})
+    assert noisy and cols == ["p", "q", "r", "beta", "alpha", "mu", "phi", "vt"]
+    r1, r2 = np.random.default_rng(11), np.random.default_rng(11)
+    seq = []
+    for _ in range(50):  # what SensorModel.measure draws per call
+        seq += list(r1.standard_normal(3)) + list(r1.standard_normal(3))
+        seq += [float(r1.normal(0.0, 0.2)) / 0.2, float(r1.normal(0.0, 0.5)) / 0.5]
+    block = r2.standard_normal((50, len(cols))).ravel()
+    assert np.allclose(block, seq, rtol=1e-15, atol=0)
+
+
+def test_covers_reasons():
+    sc = _sc("paper/aileron_triangle.yaml", 1.0)
+    assert loop.covers(sc, "ndi") is None
+    assert loop.covers(sc, "indi") == "controller indi has no compiled kernel"
+    assert loop.covers(sc, "indi", python_controller=True) is None
+    assert "unknown controller" in loop.covers(sc, "pid")
+
+    class Poller:
+        def poll_injections(self, t_s):
+            return [InjectedFault("aileron", "bias", 0.1)]
+
+    assert loop.covers(sc, "ndi", [Poller()]) == "run-time injection sinks (poll_injections)"
+    data = sc.model_dump(by_alias=True)
+    link = dict(data, faults=[{"channel": "aileron", "mode": "delay",
+                               "shape": {"type": "step", "start_s": 0.5, "amplitude": 0.05}}])
+    sens = dict(data, faults=[{"channel": "p", "mode": "bias",
+                               "shape": {"type": "step", "start_s": 0.5, "amplitude_dps": 2.0}}])
+    for d, why in ((link, "link faults (delay, dropout)"), (sens, "sensor faults (not compiled)")):
+        s2 = validate_scenario(d)
+        assert loop.covers(s2, "ndi") == why
+        r = loop.run(s2, "ndi")
+        assert r.status == "error" and r.engine == "compiled"
