@@ -4,8 +4,11 @@ The Python :class:`~aftc_flight.controllers.allocation.Allocator` is the referen
 here performs the same steps (ganged inversion of seed eq. (4.23) with channel-limit redistribution,
 ``to_surfaces`` clipping, the re-ganged inversion with failed surfaces as known offsets, the
 axis-prioritised bounded least squares :func:`priority_wls`, frozen commands of declared surfaces).
-3×3 inverses are the same adjugate formula; pseudo-inverses and least squares go through LAPACK
-(numba's ``np.linalg``), as numpy's do, so results agree to rounding.
+3×3 inverses are the same adjugate formula; the pseudo-inverse of the (positive semidefinite)
+:math:`BW^{-1}B^T` is taken by Jacobi eigen-decomposition (:func:`pinv_psd`) and least squares by
+Householder QR (:func:`lstsq_qr`) instead of numpy's LAPACK SVD-based routines: the same answers to
+rounding for these tiny systems (tested), and numba compiles them in a fraction of the time its
+``np.linalg`` needs.
 
 Parameters ``PA`` (flat float64, ``N_PALLOC``):
 
@@ -196,6 +199,167 @@ def ganged_gin(pa, b, out):
             out[i, j] = _gin_entry(pa, b, i, j)
 
 
+# ------------------------------------------------------------------ small dense linear algebra
+# Own implementations instead of numba's np.linalg (LAPACK through scipy): the same answers to
+# rounding for these tiny systems, and ~15 s less numba compile time for every kernel that allocates.
+_EPS = 2.220446049250313e-16
+
+
+@numba.njit(cache=True)
+def sym_eig(a):
+    """Eigen-decomposition of a small symmetric matrix by cyclic Jacobi rotations.
+
+    Returns ``(lam, v)`` with ``a = v diag(lam) v^T`` (columns of v orthonormal). Jacobi gives the
+    eigenvalues to high relative accuracy (Demmel & Veselić 1992), as LAPACK's SVD does for the
+    positive semidefinite matrices used here.
+    """
+    n = a.shape[0]
+    m = a.copy()
+    v = np.eye(n)
+    for _ in range(60):
+        rotated = False
+        for pi in range(n - 1):
+            for q in range(pi + 1, n):
+                apq = m[pi, q]
+                # negligible against the diagonal (relative criterion of Demmel & Veselic): skip
+                if abs(apq) <= 1e-300 or abs(apq) <= _EPS * math.sqrt(abs(m[pi, pi]) * abs(m[q, q])):
+                    continue
+                rotated = True
+                theta = (m[q, q] - m[pi, pi]) / (2.0 * apq)
+                t = (1.0 if theta >= 0.0 else -1.0) / (abs(theta) + math.sqrt(theta * theta + 1.0))
+                c = 1.0 / math.sqrt(t * t + 1.0)
+                sn = t * c
+                for k in range(n):  # columns pi, q of m <- m J
+                    mkp = m[k, pi]
+                    mkq = m[k, q]
+                    m[k, pi] = c * mkp - sn * mkq
+                    m[k, q] = sn * mkp + c * mkq
+                for k in range(n):  # rows pi, q of m <- J^T m
+                    mpk = m[pi, k]
+                    mqk = m[q, k]
+                    m[pi, k] = c * mpk - sn * mqk
+                    m[q, k] = sn * mpk + c * mqk
+                for k in range(n):
+                    vkp = v[k, pi]
+                    vkq = v[k, q]
+                    v[k, pi] = c * vkp - sn * vkq
+                    v[k, q] = sn * vkp + c * vkq
+                m[pi, q] = 0.0
+                m[q, pi] = 0.0
+        if not rotated:
+            break
+    lam = np.empty(n)
+    for i in range(n):
+        lam[i] = m[i, i]
+    return lam, v
+
+
+@numba.njit(cache=True)
+def pinv_psd(g, rcond):
+    r"""Pseudo-inverse of a symmetric positive semidefinite matrix, as ``numpy.linalg.pinv(g, rcond)``.
+
+    :math:`G^{+} = V\,\mathrm{diag}(1/\lambda_i)\,V^T` over the eigenvalues above
+    ``rcond`` × the largest (for such a matrix its singular values are its eigenvalues).
+    """
+    n = g.shape[0]
+    lam, v = sym_eig(g)
+    top = 0.0
+    for i in range(n):
+        top = max(top, abs(lam[i]))
+    cut = rcond * top
+    out = np.zeros((n, n))
+    for k in range(n):
+        if abs(lam[k]) > cut:
+            inv = 1.0 / abs(lam[k])
+            for i in range(n):
+                for j in range(n):
+                    out[i, j] += v[i, k] * inv * v[j, k]
+    return out
+
+
+@numba.njit(cache=True)
+def lstsq_qr(a, y):
+    r"""Least-squares solution of :math:`\min\|a x - y\|` for a full-column-rank ``a`` (m ≥ n), by
+    Householder QR (as ``numpy.linalg.lstsq`` to rounding in that case).
+
+    Returns ``(ok, x)``; ``ok`` False when ``a`` is rank-deficient (a zero pivot of R) or m < n.
+    """
+    m, n = a.shape
+    x = np.zeros(n)
+    if m < n:
+        return False, x
+    r = a.copy()
+    z = y.copy()
+    for k in range(n):
+        nrm = 0.0
+        for i in range(k, m):
+            nrm += r[i, k] * r[i, k]
+        nrm = math.sqrt(nrm)
+        if nrm == 0.0:
+            return False, x
+        alpha = -nrm if r[k, k] >= 0.0 else nrm
+        vk = np.zeros(m)
+        for i in range(k, m):
+            vk[i] = r[i, k]
+        vk[k] -= alpha
+        vn = 0.0
+        for i in range(k, m):
+            vn += vk[i] * vk[i]
+        if vn > 0.0:
+            for j in range(k, n):
+                d = 0.0
+                for i in range(k, m):
+                    d += vk[i] * r[i, j]
+                f = 2.0 * d / vn
+                for i in range(k, m):
+                    r[i, j] -= f * vk[i]
+            d = 0.0
+            for i in range(k, m):
+                d += vk[i] * z[i]
+            f = 2.0 * d / vn
+            for i in range(k, m):
+                z[i] -= f * vk[i]
+    big = 0.0
+    for k in range(n):
+        big = max(big, abs(r[k, k]))
+    for k in range(n):
+        if abs(r[k, k]) <= _EPS * max(m, n) * big:
+            return False, x
+    for i in range(n - 1, -1, -1):
+        sacc = z[i]
+        for j in range(i + 1, n):
+            sacc -= r[i, j] * x[j]
+        x[i] = sacc / r[i, i]
+    return True, x
+
+
+@numba.njit(cache=True)
+def lstsq_min_norm(a, y):
+    r"""Minimum-norm least squares :math:`a^{+} y` for any ``a``: QR when ``a`` has full column rank,
+    else :math:`a^T (a a^T)^{+} y` (the rank-deficient case, cutoff ``eps·max(m, n)`` of the
+    largest eigenvalue of :math:`a a^T`, i.e. numpy's default ``rcond`` on its square)."""
+    ok, x = lstsq_qr(a, y)
+    if ok:
+        return x
+    m, n = a.shape
+    g = np.zeros((m, m))
+    for i in range(m):
+        for j in range(m):
+            sacc = 0.0
+            for k in range(n):
+                sacc += a[i, k] * a[j, k]
+            g[i, j] = sacc
+    rc = _EPS * max(m, n)
+    gp = pinv_psd(g, rc * rc)
+    w = _matvec(gp, y)
+    for k in range(n):
+        sacc = 0.0
+        for i in range(m):
+            sacc += a[i, k] * w[i]
+        x[k] = sacc
+    return x
+
+
 # ------------------------------------------------------------------ solvers
 @numba.njit(cache=True)
 def weighted_pinv(b, w_inv):
@@ -219,7 +383,7 @@ def weighted_pinv(b, w_inv):
     if not _all_finite2(g):
         out[:, :] = math.nan
         return out
-    gp = np.linalg.pinv(g, _PINV_RCOND)
+    gp = pinv_psd(g, _PINV_RCOND)
     for i in range(n):
         for j in range(k):
             s = 0.0
@@ -324,7 +488,7 @@ def priority_wls(b, nu, u_min, u_max, w_axis, lam, free_in, u_pref, u_out):
             for j in range(n):
                 u_out[j] = math.nan
             return
-        du = np.linalg.lstsq(a, rhs, np.finfo(np.float64).eps * max(k + nf, nf))[0]
+        du = lstsq_min_norm(a, rhs)
         cand = u.copy()
         c = 0
         for j in range(n):
@@ -627,7 +791,7 @@ def allocate(pa, sa, b, nu, surf_pos_rad, off, u_out, ch_out):
         uh = u[i] + toff[i] if healthy[i] else u[i]
         u_out[i] = clip_float(uh, lo[i], hi[i])
     if np.all(np.isfinite(u_out)):
-        ch = np.linalg.lstsq(t, u_out.copy(), np.finfo(np.float64).eps * n)[0]
+        ch = lstsq_min_norm(t, u_out.copy())
         for j in range(3):
             ch_out[j] = ch[j]
     else:

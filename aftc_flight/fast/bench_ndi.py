@@ -61,9 +61,9 @@ def main(argv=None) -> None:
     ref.reset(m, np.zeros(6), 0.42)
     p, s = K.pack_ndi(ref)
     meas, c, out = K.pack_measured(m), K.pack_command(cmd), np.zeros(L.N_OUT)
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     K.ndi_step(p, s, meas, c, out)
-    t_first = time.perf_counter() - t0
+    t_first, c_first = time.perf_counter() - t0, time.process_time() - c0
 
     @numba.njit
     def njit_loop(p, s, meas, c, out, n):
@@ -87,7 +87,7 @@ def main(argv=None) -> None:
             ref.step(m, cmd)
 
     print(f"import of the kernel modules: {t_import:.2f} s; first ndi_step call (compile or cache load): "
-          f"{t_first:.2f} s")
+          f"{t_first:.2f} s wall, {c_first:.2f} s CPU")
     n, r = args.calls, args.repeats
     print(f"ndi_step from Python        {_best(py_loop, n, r):8.3f} us/call")
     print(f"ndi_step inside njit        {_best(lambda k: njit_loop(p, s, meas, c, out, k), n * 10, r):8.3f} us/call")

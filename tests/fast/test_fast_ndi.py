@@ -233,6 +233,33 @@ def test_solvers_match_reference():
         assert close(u, ref, atol=1e-11), k
 
 
+def test_small_linear_algebra_matches_numpy():
+    """pinv_psd / lstsq_min_norm vs numpy's SVD-based pinv / lstsq, full-rank and rank-deficient;
+    the error bound is a few eps x the condition number (both are backward stable)."""
+    from aftc_flight.fast import alloc_kernel as A
+    rng = np.random.default_rng(55)
+    eps = np.finfo(float).eps
+    for k in range(N):
+        b = rng.normal(0.0, 60.0, (3, 1 + k % 6))  # 1 or 2 columns: rank-deficient B W B^T
+        w = rng.uniform(0.2, 2.0, b.shape[1])
+        g = (b * w) @ b.T
+        sv = np.linalg.svd(g, compute_uv=False)
+        sv = sv[sv > 1e-9 * sv[0]]
+        ref = np.linalg.pinv(g, rcond=1e-9)
+        assert np.max(np.abs(A.pinv_psd(g, 1e-9) - ref)) <= 50 * eps * sv[0] / sv[-1] * np.max(np.abs(ref))
+        nf = 1 + k % 6
+        a = np.vstack([rng.normal(0.0, 60.0, (3, nf)), 5.0 * np.eye(nf)])
+        y = np.concatenate([rng.normal(0.0, 30.0, 3), np.zeros(nf)])
+        assert close(A.lstsq_min_norm(a, y), np.linalg.lstsq(a, y, rcond=None)[0], rtol=1e-11, atol=1e-13)
+        a = rng.normal(0.0, 60.0, (3, nf))  # under-determined: minimum-norm solution
+        y = rng.normal(0.0, 30.0, 3)
+        x_ref = np.linalg.lstsq(a, y, rcond=None)[0]
+        assert close(A.lstsq_min_norm(a, y), x_ref, rtol=1e-9, atol=1e-12 * np.max(np.abs(x_ref)))
+    t = np.asarray(GANGED_TO_SURFACES, dtype=float)
+    u = rng.normal(0.0, 0.2, 6)
+    assert close(A.lstsq_min_norm(t, u), np.linalg.lstsq(t, u, rcond=None)[0], rtol=1e-14, atol=1e-16)
+
+
 # failed-surface sets: re-ganged path (one rudder, one aileron) and the bounded least squares
 # (both rudders: the yaw channel has no surface left)
 FAILED_SETS = {"rudder_left": [(4, None, 0.05)], "aileron_right_at": [(1, 0.087, None)],
