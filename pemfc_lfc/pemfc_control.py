@@ -70,6 +70,9 @@ class PEMFCFDIDefaults:
     #: time constant of an optional first-order low-pass on the FD residual r = û - u and on the
     #: remaining fault ρ = û - u_nom (0 = off, the seed's raw (5.20); see :func:`lowpass_step`) [E]
     residual_tau_s: float = 0.0
+    #: time constant of the low-pass on ρ alone, when it should differ from ``residual_tau_s``
+    #: (None = the same filter; 0 = raw ρ) [E]; see NOTES.md "Switch-over under sensor noise"
+    remaining_tau_s: float | None = None
 
 
 #: Valve command range, pu of full-scale flow [E]: a valve cannot push more than full scale nor
@@ -173,7 +176,10 @@ class PEMFCController:
         self._tau = float(fdi.residual_tau_s)
         if not (math.isfinite(self._tau) and self._tau >= 0.0):
             raise ValueError(f"PEMFCFDIDefaults.residual_tau_s must be >= 0, got {fdi.residual_tau_s!r}")
-        self._res_f = [0.0, 0.0]  # low-pass states (residual_tau_s > 0 only)
+        self._tau_rho = self._tau if fdi.remaining_tau_s is None else float(fdi.remaining_tau_s)
+        if not (math.isfinite(self._tau_rho) and self._tau_rho >= 0.0):
+            raise ValueError(f"PEMFCFDIDefaults.remaining_tau_s must be >= 0, got {fdi.remaining_tau_s!r}")
+        self._res_f = [0.0, 0.0]  # low-pass states (residual_tau_s / remaining_tau_s > 0 only)
         self._rho_f = [0.0, 0.0]
         self._prev: tuple | None = None  # (y, g_diag, p_y, i_fc, u_sent, u_nominal) of the previous step
 
@@ -235,12 +241,15 @@ class PEMFCController:
             # arrays are not used here)
             res = (u_hat[0] - u0[0], u_hat[1] - u0[1])      # r = û - u (3.33), pu
             rho = (u_hat[0] - un0[0], u_hat[1] - un0[1])    # remaining fault û - u_nom (Algorithm 1)
-            tau = self._tau
+            tau, tau_rho = self._tau, self._tau_rho
             if tau > 0.0:
-                rf, pf = self._res_f, self._rho_f
+                rf = self._res_f
                 res = (lowpass_step(rf[0], res[0], dt, tau), lowpass_step(rf[1], res[1], dt, tau))
-                rho = (lowpass_step(pf[0], rho[0], dt, tau), lowpass_step(pf[1], rho[1], dt, tau))
-                self._res_f, self._rho_f = list(res), list(rho)
+                self._res_f = list(res)
+            if tau_rho > 0.0:
+                pf = self._rho_f
+                rho = (lowpass_step(pf[0], rho[0], dt, tau_rho), lowpass_step(pf[1], rho[1], dt, tau_rho))
+                self._rho_f = list(rho)
             est = self.bank.step_estimates(res)
             self._est = est
             self._alarm = self.detector.step(t_s, est).tolist()

@@ -38,7 +38,7 @@ N_ROW = 27
 #: layout of the constants vector ``c`` (see :class:`pemfc_lfc.pemfc_model.FastConstants`)
 C_KA, C_KC, C_C1, C_C2, C_PPA, C_PPC, C_NA, C_NC, C_YH2, C_YO2, C_YN2 = range(11)
 #: layout of the controller settings vector ``s``
-S_DT, S_K1, S_K2, S_TAU, S_UMIN, S_UMAX, S_ACTIVE = range(7)
+S_DT, S_K1, S_K2, S_TAU, S_UMIN, S_UMAX, S_ACTIVE, S_TAU_RHO = range(8)
 #: layout of the controller state vector ``cs`` (PI integrals, previous-step values, filters, flags)
 (CS_INT0, CS_INT1, CS_HAS_PREV, CS_Y0, CS_Y1, CS_G0, CS_G1, CS_PY0, CS_PY1, CS_I, CS_US0, CS_US1, CS_UN0,
  CS_UN1, CS_RF0, CS_RF1, CS_PF0, CS_PF1, CS_EST0, CS_EST1, CS_RED0, CS_RED1) = range(22)
@@ -121,6 +121,7 @@ def pemfc_run_steps(k0, k1, t_arr, x, i_fc, load_a, ref, s_vals, s_ch, bias, sig
     kp = s[S_K1]
     ki = s[S_K2]
     tau = s[S_TAU]
+    tau_rho = s[S_TAU_RHO]
     umin = s[S_UMIN]
     umax = s[S_UMAX]
     active = s[S_ACTIVE] != 0.0
@@ -176,8 +177,10 @@ def pemfc_run_steps(k0, k1, t_arr, x, i_fc, load_a, ref, s_vals, s_ch, bias, sig
             if tau > 0.0:
                 for j in range(2):
                     res[j] = _lowpass(cs[CS_RF0 + j], res[j], dt, tau)
-                    rho[j] = _lowpass(cs[CS_PF0 + j], rho[j], dt, tau)
                     cs[CS_RF0 + j] = res[j]
+            if tau_rho > 0.0:
+                for j in range(2):
+                    rho[j] = _lowpass(cs[CS_PF0 + j], rho[j], dt, tau_rho)
                     cs[CS_PF0 + j] = rho[j]
             for j in range(2):
                 ok, m_next = nnas_update(nnas_st[j], res[j], eta[j], r_floor[j])

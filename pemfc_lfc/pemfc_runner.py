@@ -419,8 +419,8 @@ def simulate_compiled(cfg: PEMFCRunConfig, controller: str, *, seed: int, sinks:
     a_limit = np.array([np.nan if af.limit is None else float(af.limit) for _, af in act], dtype=float)
     fc = FastConstants.of(p)
     c = np.array([fc.ka, fc.kc, fc.c1, fc.c2, fc.phi_pvs_a, fc.phi_pvs_c, fc.na, fc.nc, fc.y_h2, fc.y_o2, fc.y_n2])
-    s = np.array([cfg.dt_s, cfg.pi.k1_per_s, cfg.pi.k2_per_s2, float(cfg.fdi.residual_tau_s), U_MIN_PU, U_MAX_PU,
-                  1.0 if ctrl.active else 0.0])
+    s = np.array([cfg.dt_s, cfg.pi.k1_per_s, cfg.pi.k2_per_s2, ctrl._tau, U_MIN_PU, U_MAX_PU,
+                  1.0 if ctrl.active else 0.0, ctrl._tau_rho])
     cs = np.zeros(N_CS)
     fresh = np.array(ctrl.bank.snapshot().channels, dtype=float).reshape(2, 18)
     nnas_st = fresh.copy()

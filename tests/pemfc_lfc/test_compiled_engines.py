@@ -145,6 +145,14 @@ def test_pemfc_noisy_sensors_and_the_switch_over_agree():
         cp = pemfc_runner.simulate_compiled(cfg, controller, seed=sc.seed)
         assert_same_run(py, cp)
     assert cp.metrics["failures"] and cp.metrics["failures"][0]["channel"] == "u_h2"
+    # a separate (shorter) low-pass on the remaining fault ρ (NOTES.md, switch-over under noise)
+    short = dataclasses.replace(cfg, fdi=dataclasses.replace(cfg.fdi, remaining_tau_s=0.2))
+    py = pemfc_runner.simulate(short, "active-ftc", seed=sc.seed)
+    assert_same_run(py, pemfc_runner.simulate_compiled(short, "active-ftc", seed=sc.seed))
+    assert py.metrics["failures"][0]["t_s"] != cp.metrics["failures"][0]["t_s"]  # the option acts
+    with pytest.raises(ValueError, match="remaining_tau_s must be >= 0"):
+        pemfc_runner.simulate(dataclasses.replace(cfg, fdi=dataclasses.replace(cfg.fdi, remaining_tau_s=-1.0)),
+                              "fbl", seed=1)
 
 
 @pytest.mark.parametrize("mode,amplitude", [("stuck", 1.0), ("float", 1.0), ("loss_of_effectiveness", 0.6),
