@@ -80,8 +80,9 @@ State array ``Sf`` (:data:`N_SF_BASE` + 2 × ``Pf[PF_SACT_LEN]``, updated in pla
 ``SF_U_MODEL``         188     actuator model output for the command sent (6)
 ``SF_U_NOM_MODEL``     194     ... for the nominal command (6)
 ``SF_RESID``           200     last residual r (3)
-``SF_ACT_CMD``         203     actuator model of the command sent
-``SF_ACT_NOM``         203+L   actuator model of the nominal command (L = ``Pf[PF_SACT_LEN]``)
+``SF_TMP``             203     scratch of one step (``N_TMP`` = 144; no meaning between steps)
+``SF_ACT_CMD``         347     actuator model of the command sent
+``SF_ACT_NOM``         347+L   actuator model of the nominal command (L = ``Pf[PF_SACT_LEN]``)
 =====================  ======  ==============================================================
 
 Flags ``flags`` (:data:`N_FLAGS`, written every step; 0/1 flags and the values the messages print)
@@ -165,7 +166,43 @@ SF_GAIN_ALARM = 185
 SF_U_MODEL = 188
 SF_U_NOM_MODEL = 194
 SF_RESID = 200
-SF_ACT_CMD = 203
+SF_TMP = 203
+# scratch of one step (offsets from SF_TMP; contents meaningless between steps)
+T_WC = 0
+T_F_IN = 3
+T_B = 6
+T_G_IN = 24
+T_G_INV = 33
+T_BU = 42
+T_BN = 45
+T_PP = 48
+T_Q = 54
+T_R = 60
+T_R_REM = 63
+T_D1 = 66
+T_D2 = 69
+T_EST = 72
+T_ALARMS = 75
+T_S_AL = 78
+T_XS = 84
+T_STAT = 87
+T_G_AL = 90
+T_RHO = 93
+T_NEWLY = 96
+T_EST_F = 99
+T_M_IN = 102
+T_COMP = 105
+T_WD = 108
+T_NU = 111
+T_U = 114
+T_U_NOM = 120
+T_CH = 126
+T_V = 129
+T_VC = 132
+T_UM = 135
+T_ZERO3 = 141
+N_TMP = 144
+SF_ACT_CMD = SF_TMP + N_TMP
 N_SF_BASE = SF_ACT_CMD
 
 F_ANY = 0
@@ -305,7 +342,7 @@ def _surface_monitor(pf, sf, t_s, meas, alarms, flags):
             sf[SF_POS_COUNT + j] += 1.0
         else:
             sf[SF_POS_COUNT + j] = 0.0
-    s_al = np.empty(N_SURF)
+    s_al = sf[SF_TMP + T_S_AL:SF_TMP + T_S_AL + N_SURF]
     err = fk.detector_step(pf[PF_SDET:PF_SDET + 18], sf[SF_SDET:SF_SDET + 18], t_s,
                            sf[SF_E_CMD:SF_E_CMD + N_SURF], s_al)
     if err:
@@ -347,8 +384,10 @@ def _gain_monitor(pf, sf, t_s, est, alarms, flags):
     """
     w = pf[PF_GAIN_W]
     xmin2 = pf[PF_XMIN2]
-    stat = np.zeros(3)
-    xs = pf[PF_TPINV:PF_TPINV + 3 * N_SURF].copy().reshape((3, N_SURF)) @ sf[SF_U_MODEL:SF_U_MODEL + N_SURF].copy()
+    stat = sf[SF_TMP + T_STAT:SF_TMP + T_STAT + 3]
+    stat[:] = 0.0
+    xs = sf[SF_TMP + T_XS:SF_TMP + T_XS + 3]
+    np.dot(pf[PF_TPINV:PF_TPINV + 3 * N_SURF].reshape((3, N_SURF)), sf[SF_U_MODEL:SF_U_MODEL + N_SURF], xs)
     for i in range(3):
         x = xs[i]
         e = est[i] if math.isfinite(est[i]) else 0.0
@@ -359,7 +398,7 @@ def _gain_monitor(pf, sf, t_s, est, alarms, flags):
         if sxx * (1.0 - w) >= xmin2:
             sf[SF_GAIN_ERR + i] = sxy / sxx
             stat[i] = sf[SF_GAIN_ERR + i]
-    g_al = np.empty(3)
+    g_al = sf[SF_TMP + T_G_AL:SF_TMP + T_G_AL + 3]
     err = fk.detector_step(pf[PF_GDET:PF_GDET + 9], sf[SF_GDET:SF_GDET + 9], t_s, stat, g_al)
     if err:
         return err
@@ -379,11 +418,11 @@ def _analyze(pn, sn, pf, sf, t_s, alarms, meas, flags):
     """``ActiveFTCController._analyze``: Algorithm 1 on the filtered ρ (non-finite → 0), then the
     reconfiguration of each newly declared channel: the surface of the channel that departs most from
     the actuator model is declared, unless none departs by the mismatch (compensation off only)."""
-    rho = np.empty(3)
+    rho = sf[SF_TMP + T_RHO:SF_TMP + T_RHO + 3]
     for i in range(3):
         x = sf[SF_RHO_DET + i]
         rho[i] = x if math.isfinite(x) else 0.0
-    newly = np.empty(3)
+    newly = sf[SF_TMP + T_NEWLY:SF_TMP + T_NEWLY + 3]
     fk.analyzer_step(pf[PF_AN:PF_AN + 4], sf[SF_AN:SF_AN + 9], t_s, alarms, rho, newly)
     for i in range(3):
         if newly[i] == 0.0:
@@ -421,35 +460,37 @@ def active_ftc_step(pn, sn, pf, sf, meas, cmd, out, flags):
     for k in range(N_FLAGS):
         flags[k] = 0.0
     t_s = meas[0]
-    wc = np.empty(3)
+    wc = sf[SF_TMP + T_WC:SF_TMP + T_WC + 3]
     nk.rate_command(pn, sn, meas, cmd, wc)
-    f_in = np.empty(3)
-    b = np.empty((3, N_SURF))
+    f_in = sf[SF_TMP + T_F_IN:SF_TMP + T_F_IN + 3]
+    b = sf[SF_TMP + T_B:SF_TMP + T_B + 3 * N_SURF].reshape((3, N_SURF))
     nk.onboard_inner(pn, meas, f_in, b)
-    g_in = np.empty((3, 3))
+    g_in = sf[SF_TMP + T_G_IN:SF_TMP + T_G_IN + 9].reshape((3, 3))
     nk.ganged_gin(pn[nk.P_ALLOC:nk.P_ALLOC_END], b, g_in)
     # 1. residual (4.20) with the modelled surface positions
     # matrix products through numba's BLAS call, the one numpy's ``@`` makes: same rounding
-    bu = b @ sf[SF_U_MODEL:SF_U_MODEL + N_SURF].copy()
-    bn = b @ sf[SF_U_NOM_MODEL:SF_U_NOM_MODEL + N_SURF].copy()
-    pp = np.empty(6)
+    bu = sf[SF_TMP + T_BU:SF_TMP + T_BU + 3]
+    bn = sf[SF_TMP + T_BN:SF_TMP + T_BN + 3]
+    np.dot(b, sf[SF_U_MODEL:SF_U_MODEL + N_SURF], bu)
+    np.dot(b, sf[SF_U_NOM_MODEL:SF_U_NOM_MODEL + N_SURF], bn)
+    pp = sf[SF_TMP + T_PP:SF_TMP + T_PP + 6]
     for i in range(3):
         pp[i] = f_in[i] + bu[i]
         pp[3 + i] = f_in[i] + bn[i]
     if pf[PF_HAS_SYNC] != 0.0:
         if sf[SF_PRIMED] == 0.0:
             fk.sync_reset(pf[PF_SYNC:PF_SYNC + 6], sf[SF_SYNC:SF_SYNC + 19], pp)
-        q = np.empty(6)
+        q = sf[SF_TMP + T_Q:SF_TMP + T_Q + 6]
         fk.sync_step(pf[PF_SYNC:PF_SYNC + 6], sf[SF_SYNC:SF_SYNC + 19], pp, q)
         pp[:] = q
     sf[SF_PRIMED] = 1.0
-    g_inv = np.empty((3, 3))
+    g_inv = sf[SF_TMP + T_G_INV:SF_TMP + T_G_INV + 9].reshape((3, 3))
     inv_ok = nk.inv3(g_in, g_inv)
-    r = np.empty(3)
-    r_rem = np.empty(3)
+    r = sf[SF_TMP + T_R:SF_TMP + T_R + 3]
+    r_rem = sf[SF_TMP + T_R_REM:SF_TMP + T_R_REM + 3]
     if inv_ok:
-        d1 = np.empty(3)
-        d2 = np.empty(3)
+        d1 = sf[SF_TMP + T_D1:SF_TMP + T_D1 + 3]
+        d2 = sf[SF_TMP + T_D2:SF_TMP + T_D2 + 3]
         for i in range(3):
             d1[i] = meas[M_PDOT + i] - pp[i]
             d2[i] = meas[M_PDOT + i] - pp[3 + i]
@@ -462,7 +503,7 @@ def active_ftc_step(pn, sn, pf, sf, meas, cmd, out, flags):
     for i in range(3):
         sf[SF_RESID + i] = r[i]
     # 2. NNAS, 3. detection
-    est = np.empty(3)
+    est = sf[SF_TMP + T_EST:SF_TMP + T_EST + 3]
     err = fk.nnas_bank_step(pf[PF_NNAS:PF_NNAS + 9], sf[SF_NNAS:SF_NNAS + 57], r, est)
     if err:
         flags[F_ERROR] = ERR_NNAS
@@ -477,7 +518,7 @@ def active_ftc_step(pn, sn, pf, sf, meas, cmd, out, flags):
         sf[SF_M_DET + i] = md + a_det * ((e if math.isfinite(e) else md) - md)
         sf[SF_RHO_DET + i] = rd + a_det * ((x if math.isfinite(x) else rd) - rd)
         flags[F_MDET + i] = sf[SF_M_DET + i]
-    alarms = np.empty(3)
+    alarms = sf[SF_TMP + T_ALARMS:SF_TMP + T_ALARMS + 3]
     err = fk.detector_step(pf[PF_DET:PF_DET + 9], sf[SF_DET:SF_DET + 9], t_s, sf[SF_M_DET:SF_M_DET + 3],
                            alarms)
     if err:
@@ -524,10 +565,10 @@ def active_ftc_step(pn, sn, pf, sf, meas, cmd, out, flags):
     if pf[PF_REALLOC] != 0.0:
         _analyze(pn, sn, pf, sf, t_s, alarms, meas, flags)
     # 4. compensation (4.29), with the actuator lead
-    est_f = np.empty(3)
+    est_f = sf[SF_TMP + T_EST_F:SF_TMP + T_EST_F + 3]
     for i in range(3):
         est_f[i] = est[i] if math.isfinite(est[i]) else 0.0
-    m_in = np.empty(3)
+    m_in = sf[SF_TMP + T_M_IN:SF_TMP + T_M_IN + 3]
     if pf[PF_LEAD_ON] != 0.0:
         a = pf[PF_A_LEAD]
         lead = pf[PF_LEAD]
@@ -543,33 +584,35 @@ def active_ftc_step(pn, sn, pf, sf, meas, cmd, out, flags):
     for i in range(3):
         sf[SF_M_PREV + i] = est_f[i]
     iso_only = pf[PF_ISO_ONLY] != 0.0
-    comp = np.empty(3)
+    comp = sf[SF_TMP + T_COMP:SF_TMP + T_COMP + 3]
     for i in range(3):
         if (sf[SF_FAILED_CH + i] != 0.0 or not math.isfinite(est[i])
                 or (iso_only and alarms[i] == 0.0)):
             comp[i] = 0.0
         else:
             comp[i] = -m_in[i]
-    wd = np.empty(3)
+    wd = sf[SF_TMP + T_WD:SF_TMP + T_WD + 3]
     nk.accel_demand(pn, meas, wc, cmd, True, wd)
-    nu = np.empty(3)
+    nu = sf[SF_TMP + T_NU:SF_TMP + T_NU + 3]
     nk.inner_virtual(wd, f_in, nu)
     pa = pn[nk.P_ALLOC:nk.P_ALLOC_END]
     sa = sn[nk.S_ALLOC:nk.S_ALLOC_END]
     surf_pos = meas[M_SURF:M_SURF + N_SURF]
-    u = np.empty(N_SURF)
-    u_nom = np.empty(N_SURF)
-    ch = np.empty(3)
+    u = sf[SF_TMP + T_U:SF_TMP + T_U + N_SURF]
+    u_nom = sf[SF_TMP + T_U_NOM:SF_TMP + T_U_NOM + N_SURF]
+    ch = sf[SF_TMP + T_CH:SF_TMP + T_CH + 3]
     if nk.reconfigured(sa):
-        nk.allocate(pa, sa, b, nu, surf_pos, np.zeros(3), u_nom, ch)
+        zero3 = sf[SF_TMP + T_ZERO3:SF_TMP + T_ZERO3 + 3]
+        zero3[:] = 0.0
+        nk.allocate(pa, sa, b, nu, surf_pos, zero3, u_nom, ch)
         nk.allocate(pa, sa, b, nu, surf_pos, comp, u, ch)
     else:  # seed's ganged form: u = T (g_in^-1 nu - M), eq. (4.29)
-        v = np.empty(3)
+        v = sf[SF_TMP + T_V:SF_TMP + T_V + 3]
         nk.ganged_virtual(pa, b, nu, g_inv, inv_ok, v)
         if not (math.isfinite(v[0]) and math.isfinite(v[1]) and math.isfinite(v[2])):
             flags[F_ERROR] = ERR_COMPENSATE
             return
-        vc = np.empty(3)
+        vc = sf[SF_TMP + T_VC:SF_TMP + T_VC + 3]
         for i in range(3):
             vc[i] = v[i] - -comp[i]
         nk.to_surfaces(pa, v, u_nom)
@@ -578,7 +621,7 @@ def active_ftc_step(pn, sn, pf, sf, meas, cmd, out, flags):
     pact = pf[PF_ACT:]
     for j in range(N_SURF):
         sf[SF_U_SENT + j] = u[j]
-    um = np.empty(N_SURF)
+    um = sf[SF_TMP + T_UM:SF_TMP + T_UM + N_SURF]
     nk.actuator_step(pact, sf[SF_ACT_CMD:SF_ACT_CMD + lact], u, um)
     nk.actuator_step(pact, sf[SF_ACT_CMD + lact:SF_ACT_CMD + 2 * lact], u_nom, sf[SF_U_NOM_MODEL:SF_U_NOM_MODEL + N_SURF])
     for j in range(N_SURF):
