@@ -14,6 +14,11 @@ the same order as the core's Python reference (``aftc_flight.core``), which stay
   sec. 5.4.3: suspicion = alarm and ``|ρ| >= tolerance`` held for the confirmation time).
 
 No fastmath: results equal the Python reference to rounding (tested in ``tests/pemfc_lfc``).
+
+Cache caveat: numba's on-disk cache (``pemfc_lfc/__pycache__/*.nbi, *.nbc``) is keyed on the file of
+the *cached* function only; the run kernels in ``lfc_kernel.py`` / ``pemfc_kernel.py`` inline these
+functions, so after editing this module touch those two files (or delete the ``.nbi``/``.nbc`` files)
+or they keep running the old machine code.
 """
 
 from __future__ import annotations

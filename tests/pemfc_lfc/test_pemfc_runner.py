@@ -151,3 +151,23 @@ def test_noisy_pressure_sensors_low_passed_residual_keeps_active_ftc_viable():
         assert filt["detection_rmse"][c] < 0.05
     for y in ("p_h2_atm", "p_o2_atm"):
         assert filt["tracking_rmse"][y] <= 1.2 * fbl["tracking_rmse"][y]
+
+
+def test_noisy_sensors_over_ten_seeds():
+    """1e-3 atm on both pressures (declared, so the 0.5 s FD low-pass is on), seeds 11-20: scenario 1
+    never declares a failure, its false alarms are start-up blips only (onset < 0.5 s, NOTES.md) and
+    the fault estimates stay within 0.05 pu RMSE; scenario 2 always switches the H2 valve in and
+    recovers. The switch-over time is 0.27-0.34 s here: the issue's 0.3 s budget is NOT met under
+    this noise (NOTES.md, "Switch-over under sensor noise"); 0.4 s is a regression bound only."""
+    noise = {"p_h2": 1e-3, "p_o2": 1e-3}
+    s1, s2 = (load_scenario(SC / n) for n in ("valve_step_faults.yaml", "valve_faults_h2_failure.yaml"))
+    s1, s2 = (s.model_copy(update={"sensors": s.sensors.model_copy(update={"noise": noise})}) for s in (s1, s2))
+    for seed in range(11, 21):
+        m = pemfc_runner.run(s1, "active-ftc", seed=seed).metrics
+        assert m["failures"] == [], seed
+        assert all(d["onset_s"] < 0.5 for d in m["detections"] if d["onset_s"] < 4.0), seed
+        assert max(m["detection_rmse"].values()) < 0.05, seed
+        r = pemfc_runner.run(s2, "active-ftc", seed=seed)
+        f = [x for x in r.metrics["failures"] if x["channel"] == "u_h2"]
+        assert len(r.metrics["failures"]) == 1 and 8.0 < f[0]["t_s"] < 8.4, seed
+        assert r.metrics["max_rel_error_after_transient"]["p_h2_atm"] < 0.02, seed
