@@ -14,7 +14,13 @@ Reasoning
   fed forward (see :func:`aftc_flight.controllers.laws.outer_desired_rates`), and an integral term
   in the seed's PI form (3.39) with critical damping k2 = k1²/4 (≈1.56 s⁻²) removes the steady error
   left by any constant unmodelled moment (a lagging fault estimate, model error); clamped at 0.2 rad·s.
-  All four controllers share these outer-loop settings.
+  All four controllers share these outer-loop settings. Re-examined in moderate turbulence and not
+  changed (seed 7, 40 s fault-free β/α/μ RMSE, deg): ω_outer = 4 rad/s lowers every controller's
+  turbulence floor (NDI 0.879/0.439/1.514 → 0.824/0.420/1.308, active FTC 0.768/0.559/0.592 →
+  0.736/0.515/0.607, with the 0.1 s lead filter) but NDI's response to the one-rudder hardover and
+  the stabilator float falls faster than the floor (plain β 1.25 → 1.06°, α 0.65 → 0.54°), and 5 rad/s
+  leaves a separation of 2.4 from the inner loop. It stays at 3 rad/s on the separation argument;
+  raised to 4 rad/s the active/NDI ratios of those two cases would get worse (0.67 → 0.76, 0.88 → 0.99).
 * **Rate-command limits**: |p_c| ≤ 120°/s, |q_c| ≤ 50°/s, |r_c| ≤ 40°/s keep the inner loop inside what
   the surfaces can give at 41 m/s even when the outer loop sees a large error after a fault.
 * **Airspeed**: PI on throttle, kp = 0.05 /(m/s), ki = 0.01 /(m/s·s), a slow loop (time constant of
@@ -118,7 +124,8 @@ class FDISettings:
     loss θ is −0.65…−0.69 (expected 0.4/1.2 − 1 = −0.67). Off on the aileron (None): its fault-free θ
     spans −0.17…−0.71 (the roll gusts the ailerons fight), overlapping any loss below ≈ 70 %.
 
-    Alternatives measured on the realistic set and not adopted: ``compensate = "isolated"`` (M applied
+    Alternatives measured on the realistic set and not adopted (figures of this paragraph with the
+    earlier ``lead_filter_s`` = 0.1 s): ``compensate = "isolated"`` (M applied
     only while alarmed) loses the always-on compensation of the 20 % model error (fault-free 40 s μ
     RMSE 1.51° instead of 0.59°, paper aileron μ 0.56° > 0.25°); ``actuator_lead = False`` helps α a
     little (float case 0.54° vs 0.57°) and costs the aileron cases (bias step μ 0.80° vs 0.63°,

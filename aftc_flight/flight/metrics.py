@@ -94,8 +94,12 @@ def fault_free_twin(scenario):
     noise samples per step whether or not a fault is present, and the runner's random streams do not
     depend on the faults, so the twin flies the same gust and noise histories; the two runs are
     identical up to the first fault onset (checked by :func:`paired_deviation_rmse` with ``onset_s``).
-    Only the gust filter's dependence on the flown airspeed and altitude (Dryden scale lengths) can
-    make the gust histories drift apart after the onset, by the fault's own effect on the flight.
+    After the onset the gust histories can drift apart, by the fault's own effect on the flight:
+    JSBSim's Milspec (Dryden) gusts depend on the flown airspeed, altitude and attitude. Measured on
+    ``scenarios/realistic`` (seed 7, rms after 12 s of the difference of ``atmosphere/turb-*`` between
+    the pair, against the gust rms of 5-8 ft/s): active FTC 0.1-0.3 % (hardover, float); NDI 0.5-0.8 %
+    (hardover) and 10-15 % (float, where NDI's flight departs most). The paired deviation therefore
+    contains the response to that drift too; it is what the fault did to this flight.
     """
     return scenario.model_copy(update={"faults": []})
 
