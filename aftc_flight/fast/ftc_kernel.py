@@ -106,6 +106,7 @@ Flags ``flags`` (:data:`N_FLAGS`, written every step; 0/1 flags and the values t
 ``F_ERROR``        48      0, or 1 NNAS non-finite (raise mode), 2/4/5 non-finite input of the M /
                            surface / gain detector, 3 non-finite ganged demand (``compensate_deflection``)
 ``F_ERROR_CH``     49      channel of that error
+``F_ERROR_VAL``    50      the offending value (NNAS: the residual)
 =================  ======  ===================================================================
 """
 
@@ -221,7 +222,8 @@ F_AN_RESULT = 42
 F_AN_SURF = 45
 F_ERROR = 48
 F_ERROR_CH = 49
-N_FLAGS = 50
+F_ERROR_VAL = 50
+N_FLAGS = 51
 
 AN_NONE, AN_NO_REALLOC, AN_DECLARED, AN_ALREADY = 0, 1, 2, 3
 ERR_NNAS, ERR_DETECTOR, ERR_COMPENSATE, ERR_SURF_DETECTOR, ERR_GAIN_DETECTOR = 1, 2, 3, 4, 5
@@ -508,6 +510,7 @@ def active_ftc_step(pn, sn, pf, sf, meas, cmd, out, flags):
     if err:
         flags[F_ERROR] = ERR_NNAS
         flags[F_ERROR_CH] = err - 1
+        flags[F_ERROR_VAL] = r[err - 1]
         return
     a_det = pf[PF_A_DET]
     for i in range(3):
@@ -706,14 +709,15 @@ class CompiledActiveFTC:
         return tuple(s for j, s in enumerate(self.surfaces) if self.Sf[SF_SURF_FAILED + j])
 
     def raise_for_flags(self, t_s: float, flags: np.ndarray) -> None:
-        """Raise the reference's ValueError when the kernel stopped on an error (``flags[F_ERROR]``)."""
+        """Raise the reference's ValueError when the kernel stopped on an error (``flags[F_ERROR]``);
+        reads ``flags`` only (the compiled loop may hold the state arrays elsewhere)."""
         code = int(flags[F_ERROR])
         if code == 0:
             return
         i = int(flags[F_ERROR_CH])
         if code == ERR_NNAS:
             raise ValueError(f"NNASBank.step_estimates: non-finite residual or state on channel {i} "
-                             f"(residual {float(self.Sf[SF_RESID + i])!r})")
+                             f"(residual {float(flags[F_ERROR_VAL])!r})")
         if code in (ERR_DETECTOR, ERR_SURF_DETECTOR, ERR_GAIN_DETECTOR):
             name = (self.surfaces if code == ERR_SURF_DETECTOR else self.channels)[i]
             raise ValueError(f"Detector.step: non-finite estimate on channel {name!r} at t={float(t_s)}")

@@ -302,3 +302,28 @@ def test_bad_input_gives_the_reference_error(recorded):
     assert "stabilator_right" in str(ref_err.value)
     with pytest.raises(TypeError, match="ActiveFTCController"):
         F.pack_active_ftc(object())
+
+
+@pytest.mark.jsbsim
+def test_nnas_raise_mode_error_through_the_kernel(recorded):
+    """NNASConfig(nonfinite="raise") in the controller: a singular-free NaN residual (NaN angular
+    acceleration) stops the kernel with the core's message, from the flags alone."""
+    import dataclasses
+
+    from aftc_flight.core import NNASBank, NNASConfig
+    from aftc_flight.fast import ftc_kernel as F
+
+    make_fresh, steps, _ = recorded["paper_aileron"]
+    m, cmd, _, _ = steps[0]
+    ref = make_fresh()
+    ref.nnas = NNASBank([NNASConfig(**{**ref._nnas_cfg.__dict__, "nonfinite": "raise"})] * 3)
+    c = F.CompiledActiveFTC.from_controller(ref)
+    acc = m.omega_dot_radps2.copy()
+    acc[1] = math.nan
+    bad = dataclasses.replace(m, omega_dot_radps2=acc)
+    with pytest.raises(ValueError) as ref_err:
+        ref.step(bad, cmd)
+    with pytest.raises(ValueError) as got_err:
+        c.step(bad, cmd)
+    assert str(got_err.value) == str(ref_err.value)
+    assert c.flags[F.F_ERROR] == F.ERR_NNAS
