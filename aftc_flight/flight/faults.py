@@ -222,9 +222,9 @@ class FaultInjector:
         cols = [i for i, x in enumerate(channel_vector(channel).tolist()) if x != 0.0]
         if self.links is None:
             self.links = LinkBank(SURFACES, len(self.t) - 1, self.dt_s)
-            if k > 0 and self._u_last is not None:  # created mid-run: the surfaces hold the last command
-                self.links.prime(k, self._u_last)
-        self.links.add(channel, mode, cols, values, rng, label=label, runtime=runtime)
+        # added mid-run: a surface new to the links held the last command sent before
+        prime = (k, self._u_last.tolist()) if k > 0 and self._u_last is not None else None
+        self.links.add(channel, mode, cols, values, rng, label=label, runtime=runtime, prime=prime)
 
     def command(self, k: int, u_cmd: np.ndarray) -> np.ndarray:
         """What the surfaces receive at step ``k`` for the controller's command ``u_cmd`` (the command
@@ -379,13 +379,11 @@ class FaultInjector:
                 self._held[i] = False
         links = self.links
         if links is not None:  # command-link faults: their windows count as faulted surfaces
-            la = links.active(k)
-            for i in links.linked:
-                if la[i]:
-                    act[i] = True
+            for i in links.active(k):
+                act[i] = True
             for kind, label, ch in links.events(k):
                 events.append(Event(t_s, kind, label, ch, "warning" if kind == "fault_onset" else "info"))
-        self._u_last = u_cmd
+        self._u_last = u_cmd.copy()  # a run-time command link starts from it (the array may be reused)
         self._eff = eff
         self._bias = bias
         self._active_prev, self._active = getattr(self, "_active", act), act

@@ -41,7 +41,7 @@ path to both surfaces: one draw per step drops both rudder commands together.
 
 Everything data-independent is precomputed: per link, the index of the sent sample the receiver holds
 at each step (a pure function of the shapes and the draws), so the per-step work is one history write
-and one indexed read.
+and one indexed read per faulted link.
 
 The seed (2018 dissertation) has no link faults; they are an extension of its fault list (ch. 3
 treats additive actuator and sensor faults, (3.1)–(3.2)); nothing here is one of its equations.
@@ -152,6 +152,9 @@ class _LinkFault:
 class LinkBank:
     """The link faults of one group of links (the six surface commands, or the sensor channels).
 
+    Only the links with a fault keep a history (plain Python lists: a few list operations per linked
+    column and step); the others pass their sample through untouched.
+
     Parameters
     ----------
     columns : sequence of str
@@ -168,18 +171,21 @@ class LinkBank:
         self.n = int(n_steps) + 1
         self.dt_s = float(dt_s)
         self.faults: list[_LinkFault] = []
-        self._hist = np.zeros((self.n, len(self.columns)))
-        self._src = np.tile(np.arange(self.n, dtype=np.int64)[:, None], (1, len(self.columns)))
-        self._active = np.zeros((self.n, len(self.columns)), dtype=bool)
-        self._cols = np.arange(len(self.columns))
+        self._hist: dict[int, list[float]] = {}    # linked column -> sent sample per step
+        self._src: dict[int, list[int]] = {}       # linked column -> source index per step
+        self._act: dict[int, list[bool]] = {}      # linked column -> a fault window covers the step
         self.linked: tuple[int, ...] = ()  # columns with at least one link fault
 
     def __bool__(self) -> bool:
         return bool(self.faults)
 
     def add(self, channel: str, mode: str, columns, values: np.ndarray, rng: np.random.Generator, *,
-            label: str, runtime: bool = False) -> None:
-        """Add a link fault on ``columns`` (indices) with its shape ``values`` at the n step times."""
+            label: str, runtime: bool = False, prime: tuple[int, object] | None = None) -> None:
+        """Add a link fault on ``columns`` (indices) with its shape ``values`` at the n step times.
+
+        ``prime = (k, sample)``: the fault is added mid-run before step ``k`` is sent; a column that
+        had no history yet gets ``sample`` (the last value it sent) for steps ``0..k-1``.
+        """
         v = np.asarray(values, dtype=float)
         if v.shape != (self.n,):
             raise ValueError(f"{label}: expected {self.n} shape values, got {v.shape}")
@@ -189,11 +195,21 @@ class LinkBank:
             raise ValueError(f"{label}: a delay must be >= 0 s, got {float(v.min()):g} s")
         if mode == "dropout" and np.any((v < 0) | (v > 1)):
             raise ValueError(f"{label}: a dropout probability must be in [0, 1]")
+        cols = tuple(int(c) for c in columns)
+        if not cols or any(not 0 <= c < len(self.columns) for c in cols):
+            raise ValueError(f"{label}: columns must be in 0..{len(self.columns) - 1}, got {cols}")
         nz = np.flatnonzero(v)
         onset = int(nz[0]) if nz.size else self.n
         end = int(nz[-1]) + 1 if nz.size else self.n
         draws = rng.random(self.n) if mode == "dropout" else None
-        self.faults.append(_LinkFault(label, channel, mode, tuple(int(c) for c in columns), v,
+        for c in cols:
+            if c not in self._hist:
+                h = [0.0] * self.n
+                if prime is not None and prime[0] > 0:
+                    x = float(prime[1][c])
+                    h[:min(prime[0], self.n)] = [x] * min(prime[0], self.n)
+                self._hist[c] = h
+        self.faults.append(_LinkFault(label, channel, mode, cols, v,
                                       link_source(mode, v, self.dt_s, draws), draws, runtime, onset, end))
         self._rebuild()
 
@@ -215,39 +231,44 @@ class LinkBank:
         return gone
 
     def _rebuild(self) -> None:
-        src = np.tile(np.arange(self.n, dtype=np.int64)[:, None], (1, len(self.columns)))
-        act = np.zeros_like(self._active)
+        self.linked = tuple(sorted({c for f in self.faults for c in f.columns}))
+        src: dict[int, np.ndarray] = {c: np.arange(self.n, dtype=np.int64) for c in self.linked}
+        act: dict[int, np.ndarray] = {c: np.zeros(self.n, dtype=bool) for c in self.linked}
         for f in self.faults:
             for c in f.columns:
-                src[:, c] = compose_sources(src[:, c], f.src)
-                act[:, c] |= f.values != 0.0
-        self._src = src
-        self._active = act
-        self.linked = tuple(sorted({c for f in self.faults for c in f.columns}))
+                src[c] = compose_sources(src[c], f.src)
+                act[c] |= f.values != 0.0
+        self._src = {c: a.tolist() for c, a in src.items()}
+        self._act = {c: a.tolist() for c, a in act.items()}
 
     def source(self) -> np.ndarray:
-        """(N, n_columns) index of the sent sample each link delivers at each step (a copy)."""
-        return self._src.copy()
+        """(N, n_columns) index of the sent sample each link delivers at each step (a new array)."""
+        out = np.tile(np.arange(self.n, dtype=np.int64)[:, None], (1, len(self.columns)))
+        for c, s in self._src.items():
+            out[:, c] = s
+        return out
 
-    def active(self, k: int) -> np.ndarray:
-        """Per column, whether a link fault's window covers step ``k``."""
-        return self._active[min(k, self.n - 1)]
-
-    def prime(self, k: int, sample) -> None:
-        """Fill the history of steps ``0..k-1`` with ``sample`` (a bank created mid-run, by a run-time
-        injection: the receiver held the last sample sent before it)."""
-        if k > 0:
-            self._hist[:min(k, self.n)] = sample
-
-    def transmit(self, k: int, sample, cols: np.ndarray | None = None) -> np.ndarray:
-        """Send this step's ``sample`` (one value per column, or per column of ``cols``) and return
-        what those receivers get."""
+    def active(self, k: int) -> list[int]:
+        """The linked columns whose link-fault window covers step ``k``."""
         k = min(k, self.n - 1)
-        if cols is None:
-            self._hist[k] = sample
-            return self._hist[self._src[k], self._cols]
-        self._hist[k, cols] = sample
-        return self._hist[self._src[k, cols], cols]
+        return [c for c in self.linked if self._act[c][k]]
+
+    def transmit(self, k: int, sample: np.ndarray) -> np.ndarray:
+        """Send this step's ``sample`` (one value per column) and return what the receivers get."""
+        k = min(k, self.n - 1)
+        out = sample.tolist() if type(sample) is np.ndarray else [float(x) for x in sample]
+        for c in self.linked:
+            h = self._hist[c]
+            h[k] = out[c]
+            out[c] = h[self._src[c][k]]
+        return np.array(out)
+
+    def transmit_value(self, k: int, col: int, value: float) -> float:
+        """Send one column's sample at step ``k`` (it must be linked) and return what its receiver gets."""
+        k = min(k, self.n - 1)
+        h = self._hist[col]
+        h[k] = value
+        return h[self._src[col][k]]
 
     def events(self, k: int) -> list[tuple[str, str, str]]:
         """``(kind, label, channel)`` for the link-fault windows that open (``fault_onset``) or close

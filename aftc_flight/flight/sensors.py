@@ -57,9 +57,6 @@ _OMEGA = {"p": 0, "q": 1, "r": 2}
 #: measured channels a sensor fault can act on (the plant's sensor channels)
 FAULT_CHANNELS = ("p", "q", "r", "alpha", "beta", "phi", "theta", "psi", "vt")
 _XOUT = {"beta": 0, "alpha": 1, "mu": 2}
-#: link-bank columns (FAULT_CHANNELS order) sent before the angular-acceleration filter / after it
-_LINK_A = np.arange(5)  # p q r alpha beta
-_LINK_B = np.arange(5, 9)  # phi theta psi vt
 NOISE_KEYS = {
     "p": ("p_dps", DEG), "q": ("q_dps", DEG), "r": ("r_dps", DEG),
     "alpha": ("alpha_deg", DEG), "beta": ("beta_deg", DEG), "mu": ("mu_deg", DEG),
@@ -181,14 +178,14 @@ class SensorModel:
             raise ValueError(f"link fault on {channel!r}: not a measured channel of the yf22 "
                              "(p, q, r, alpha, beta, phi, theta, psi, vt)")
         if self.links is None:
-            bank = LinkBank(FAULT_CHANNELS, n_steps, self.dt_s)
-            m = self._last
-            if m is not None:
-                w, x = m.omega_radps, m.x_out_rad
-                bank.prime(k + 1, (w[0], w[1], w[2], x[1], x[0], m.phi_rad, m.theta_rad, m.psi_rad, m.vt_mps))
-            self.links = bank
+            self.links = LinkBank(FAULT_CHANNELS, n_steps, self.dt_s)
+        m = self._last  # a channel new to the links: the controller held the last sample it received
+        prime = None
+        if m is not None:
+            w, x = m.omega_radps, m.x_out_rad
+            prime = (k + 1, (w[0], w[1], w[2], x[1], x[0], m.phi_rad, m.theta_rad, m.psi_rad, m.vt_mps))
         self.links.add(channel, mode, [FAULT_CHANNELS.index(channel)], values, rng, label=label,
-                       runtime=runtime)
+                       runtime=runtime, prime=prime)
 
     def clear_runtime(self, channel: str | None = None, k: int | None = None) -> list[str]:
         """Remove the run-time faults on ``channel`` (all channels when None) and end its run-time
@@ -253,9 +250,14 @@ class SensorModel:
                 omega = omega.copy()
                 xout = xout.copy()
                 clean = {"p": omega[0], "q": omega[1], "r": omega[2], "beta": xout[0], "alpha": xout[1]}
-            sent_a = (omega[0], omega[1], omega[2], xout[1], xout[0])
-            rx = links.transmit(k, sent_a, _LINK_A).tolist()
-            omega[0], omega[1], omega[2], xout[1], xout[0] = rx
+            tx = links.transmit_value
+            for c in links.linked:  # FAULT_CHANNELS order: p q r alpha beta | phi theta psi vt
+                if c < 3:
+                    omega[c] = tx(k, c, float(omega[c]))
+                elif c == 3:
+                    xout[1] = tx(k, 3, float(xout[1]))
+                elif c == 4:
+                    xout[0] = tx(k, 4, float(xout[0]))
             for ch, v in clean.items():
                 err[ch] = float((omega[_OMEGA[ch]] if ch in _OMEGA else xout[_XOUT[ch]]) - v)
         if self._lp is None:
@@ -277,8 +279,10 @@ class SensorModel:
                 if ch in rest:
                     rest[ch] = f.apply(rest[ch], t)
             if links is not None:
-                sent_b = (rest["phi"], rest["theta"], rest["psi"], rest["vt"])
-                rest["phi"], rest["theta"], rest["psi"], rest["vt"] = links.transmit(k, sent_b, _LINK_B).tolist()
+                for c in links.linked:
+                    if c >= 5:
+                        ch = FAULT_CHANNELS[c]
+                        rest[ch] = links.transmit_value(k, c, float(rest[ch]))
             for ch, v in clean.items():
                 err[ch] = rest[ch] - v
             phi, theta, psi, vt = rest["phi"], rest["theta"], rest["psi"], rest["vt"]

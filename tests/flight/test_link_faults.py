@@ -282,3 +282,59 @@ def test_shipped_link_scenarios_validate_and_pass_the_preflight_hook():
     for p in paths:
         sc = load_scenario(str(p))
         assert runner.check_scenario(sc) == [] and any(f.kind == "link" for f in sc.faults)
+
+
+def _truth(k, q):
+    from aftc_flight.flight.sensors import Truth
+
+    return Truth(t_s=k * DT, omega_radps=np.array([0.1, q, 0.02]), omega_dot_radps2=np.zeros(3),
+                 x_out_rad=np.array([0.01, 0.09, 0.2]), phi_rad=0.2, theta_rad=0.08, psi_rad=1.0, gamma_rad=0.0,
+                 vt_mps=41.0 + k, alt_m=300.0, qbar_pa=1000.0, surf_pos_rad=np.zeros(6), throttle=0.5)
+
+
+def test_measurement_link_carries_the_faulted_sensor_output_and_records_its_error():
+    """The link acts after the sensor faults (it carries the sensor's output); fault_error = received -
+    clean; two links on one channel in list order; other channels pass through."""
+    from aftc_flight.core.modes import SensorFault
+    from aftc_flight.flight.sensors import FAULT_CHANNELS, SensorModel
+
+    n_steps, n = 60, 5
+    bank = LinkBank(FAULT_CHANNELS, n_steps, DT)
+    on = np.where(np.arange(n_steps + 1) >= 10, 1.0, 0.0)
+    bank.add("q", "delay", [1], on * n * DT, np.random.default_rng(0), label="d")
+    bank.add("vt", "dropout", [8], on, np.random.default_rng(0), label="p1")  # p = 1: holds
+    bank.add("vt", "delay", [8], on * n * DT, np.random.default_rng(0), label="d2")  # then delayed: still held
+    sm = SensorModel(DT, {}, {}, "ideal", np.random.default_rng(0), links=bank,
+                     faults=[("q", SensorFault("bias", Step(0.0, 0.5)))])
+    qs = 0.01 * np.arange(n_steps + 1)
+    sm.reset(_truth(0, qs[0]))
+    got, err, vt = [], [], []
+    for k in range(n_steps + 1):
+        m = sm.measure(_truth(k, qs[k]), k * DT)
+        got.append(m.omega_radps[1])
+        err.append(sm.fault_error()["q"])
+        vt.append(m.vt_mps)
+        assert m.omega_radps[0] == 0.1 and m.phi_rad == 0.2
+    got, err = np.array(got), np.array(err)
+    src = delay_source(on * n * DT, DT)
+    assert np.allclose(got, qs[src] + 0.5, rtol=0, atol=1e-15)           # delayed *biased* rate
+    assert np.allclose(err, got - qs, rtol=0, atol=1e-15)                # bias + the delay's error
+    assert vt[:10] == [41.0 + k for k in range(10)] and set(vt[10:]) == {50.0}
+    with pytest.raises(ValueError, match="columns"):
+        LinkBank(FAULT_CHANNELS, 10, DT).add("x", "delay", [9], np.zeros(11), np.random.default_rng(0), label="x")
+
+
+@pytest.mark.jsbsim
+def test_overlapping_command_links_act_in_list_order_per_surface():
+    from aftc_flight.flight import runner
+
+    k0, k1, n = round(1.0 / DT), round(1.5 / DT), round(0.1 / DT)
+    sc = _scen([{"channel": "rudder", "mode": "delay", "shape": {"type": "step", "start_s": 1.0, "amplitude_s": 0.1}},
+                {"channel": "rudder_left", "mode": "dropout", "shape": {"type": "step", "start_s": 1.5, "amplitude": 1.0}}],
+               duration=3.0)
+    r = runner.run(sc, "ndi")
+    assert r.status == "ok", r.message
+    cmd, pos = _arrays(r, "surf_cmd_{}_deg"), _arrays(r, "surf_pos_{}_deg")
+    rx = _delayed(cmd, [4, 5], k0, n)
+    rx[k1:, 4] = rx[k1 - 1, 4]  # the left rudder then holds the last delayed command it received
+    assert np.max(np.abs(_model_positions(rx, pos[0], LIM) - pos)) < 1e-9
