@@ -26,7 +26,6 @@ from __future__ import annotations
 import math
 
 import numba
-import numpy as np
 
 #: per-channel NNAS state row length (core fast-path layout)
 NNAS_STATE_LEN = 18

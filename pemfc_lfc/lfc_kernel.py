@@ -21,7 +21,6 @@ explicit loops; see ``tests/pemfc_lfc/test_compiled_engines.py``). No fastmath.
 
 from __future__ import annotations
 
-import math
 
 import numba
 import numpy as np

@@ -164,7 +164,8 @@ def test_pemfc_latching_valve_faults_and_sensor_faults_agree(mode, amplitude):
     sc, cfg = _pemfc_cfg("valve_step_faults.yaml")
     limit = amplitude if mode == "hardover" else None
     act = cfg.actuator_faults + ((1, mode, Step(start_s=6.0, amplitude=amplitude, end_s=12.0), limit),)
-    sens = ((0, "bias", Step(start_s=3.0, amplitude=0.01), 0), (1, "fdi", Square(start_s=9.0, amplitude=0.004, period_s=2.0), 0))
+    sens = ((0, "bias", Step(start_s=3.0, amplitude=0.01), 0),
+            (1, "fdi", Square(start_s=9.0, amplitude=0.004, period_s=2.0), 0))
     cfg = dataclasses.replace(cfg, actuator_faults=act, sensor_faults=sens)
     assert pemfc_runner.compiled_unsupported(cfg) is None
     for controller in ("fbl", "active-ftc"):
@@ -194,7 +195,8 @@ def test_lfc_noise_bias_drift_initial_state_and_progress_agree():
     sigma = np.full(10, 0.005)
     cfg = dataclasses.replace(cfg, noise_sigma_pu=sigma, bias_pu=np.linspace(0.0, 0.01, 10),
                               x0=np.linspace(-0.01, 0.01, 10),
-                              sensor_faults=cfg.sensor_faults + ((5, "drift", Ramp(start_s=6.0, duration_s=4.0, amplitude=0.5), 0),))
+                              sensor_faults=cfg.sensor_faults
+                              + ((5, "drift", Ramp(start_s=6.0, duration_s=4.0, amplitude=0.5), 0),))
     for controller in ("lqr", "resilient"):
         seen_py, seen_cp = [], []
         py = lfc_runner.simulate(cfg, controller, seed=7, progress=seen_py.append)
