@@ -1,18 +1,26 @@
-"""Closed-loop throughput: active FTC (3 NNAS channels) vs bare JSBSim stepping, same aircraft and dt.
+"""Closed-loop throughput: compiled loop and Python reference loop vs bare JSBSim stepping (same aircraft, dt).
 
-Prints steps per second of (a) bare ``FGFDMExec.run()`` on the wvu_yf22 model at dt = 1/120 s with
-fixed controls, (b) the full runner loop (sensor model, guidance, active FTC, fault injection,
-recording; no sinks/telemetry) on the paper aileron scenario, and their ratio. Each figure is the
-median of ``--repeat`` runs (the machine is shared: medians, and the load average is printed).
-``--breakdown`` adds µs per step by component (timed by wrapping each method: the wrappers add about
-0.3 µs per call, so the parts sum to a little more than the unwrapped loop).
-Usage: ``python benchmarks/bench_closed_loop.py [controller] [--repeat N] [--breakdown]``.
+Prints steps per second and µs per step of
 
-Measured (2 shared cores, load average 1.6-1.7, medians of 5, paper aileron case, 4801 steps):
-bare JSBSim 4.9 us/step; active FTC closed loop 156 us/step = ratio 0.032 (at c6bfff2, before the
-per-step float paths: 328 us/step = 0.015, with fewer FDI features). The 0.33 target would need
-about 15 us/step for everything in Python besides JSBSim's own 5 us: about 10x below what this
-pure-Python loop (dozens of small per-step pieces of 2-10 us each, see ``--breakdown``) reaches.
+(a) bare ``FGFDMExec.run()`` on the trimmed wvu_yf22 model at the scenario's dt with fixed controls;
+(b) the compiled loop (:func:`aftc_flight.fast.loop.run`: one numba call per frame for truth, sensor
+    model, guidance, controller, faults and record) and
+(c) the Python reference loop (:func:`aftc_flight.flight.runner.run`),
+
+both on the paper aileron scenario with active FTC on three channels (or the controller given), no sinks
+or telemetry, and the ratios (b)/(a), (c)/(a), (b)/(c). "loop" figures time the stepping loop only
+(wall time between the run's first and last ``progress`` callbacks, i.e. without JSBSim load/trim,
+controller construction and metrics); "run" figures are whole ``run()`` calls. Each figure is the
+median of ``--repeat`` alternating measurements in one process (the machine is shared: medians, and the
+load average is printed). The kernels' compile time is measured separately, in a subprocess with an
+empty numba cache directory, and excluded from the figures above (it is paid once per machine: the
+kernels are cached).
+
+Usage: ``python benchmarks/bench_closed_loop.py [controller] [--repeat N] [--duration S] [--no-compile]``
+(``--breakdown`` prints the reference loop's per-component µs, as before).
+
+Measured: see the figures printed and the flight part's note (numbers depend on the load of this
+shared 2-core machine).
 """
 
 from __future__ import annotations
@@ -21,50 +29,88 @@ import argparse
 import collections
 import os
 import statistics
+import subprocess
+import sys
+import tempfile
 import time
 from pathlib import Path
 
+from aftc_flight.fast import loop
 from aftc_flight.flight import runner
 from aftc_flight.flight.plant import JSBSimIO
 from aftc_flight.scenario.model import load_scenario
 
 ROOT = Path(__file__).resolve().parents[1]
+SCENARIO = ROOT / "scenarios" / "paper" / "aileron_triangle.yaml"
 
 
 def bare(n: int, dt: float) -> float:
+    """Steps per second of bare FGFDMExec.run() on the trimmed aircraft."""
     io = JSBSimIO.create(dt)
     io.start(41.0, 300.0, 0.0, 0.69, -1.39, True)
+    run = io.fdm.run
     t0 = time.perf_counter()
     for _ in range(n):
-        io.fdm.run()
+        run()
     return n / (time.perf_counter() - t0)
 
 
+def timed(fn, sc, ctrl: str) -> tuple[float, float, str, int]:
+    """(loop steps/s, whole-run steps/s, status, steps) of one run."""
+    marks = []
+
+    def progress(t_s: float) -> None:
+        marks.append((time.perf_counter(), t_s))
+
+    t0 = time.perf_counter()
+    r = fn(sc, ctrl, seed=1, progress=progress)
+    wall = time.perf_counter() - t0
+    (w0, t_first), (w1, t_last) = marks[0], marks[-1]
+    steps_between = round((t_last - t_first) / float(sc.dt_s))
+    return steps_between / (w1 - w0), r.time_s.size / wall, r.status, r.time_s.size
+
+
+_COMPILE_SNIPPET = r"""
+import time, sys
+t0 = time.perf_counter()
+from aftc_flight.fast import loop
+from aftc_flight.scenario.model import load_scenario
+sc = load_scenario(sys.argv[1]).model_copy(update={"duration_s": 0.5})
+t1 = time.perf_counter()
+loop.run(sc, sys.argv[2], seed=1)
+t2 = time.perf_counter()
+loop.run(sc, sys.argv[2], seed=1)
+t3 = time.perf_counter()
+print(f"{t1 - t0:.3f} {t2 - t1:.3f} {t3 - t2:.3f}")
+"""
+
+
+def compile_times(ctrl: str) -> tuple[float, float]:
+    """(first call with an empty cache, first call with the cache warm) minus a warm call, seconds."""
+    out = []
+    with tempfile.TemporaryDirectory(prefix="aftc_numba_") as cache:
+        env = dict(os.environ, NUMBA_CACHE_DIR=cache)
+        for _ in range(2):  # cold cache, then warm cache (fresh process each time)
+            p = subprocess.run([sys.executable, "-c", _COMPILE_SNIPPET, str(SCENARIO), ctrl], env=env,
+                               capture_output=True, text=True, check=True)
+            _imp, first, warm = (float(x) for x in p.stdout.split())
+            out.append(first - warm)
+    return out[0], out[1]
+
+
 def breakdown(sc, ctrl: str) -> None:
-    """µs per step of the loop's collaborators (inclusive times; nested entries are indented)."""
+    """µs per step of the reference loop's collaborators (inclusive times; nested entries indented)."""
     from aftc_flight.airframe.jsbsim_plant import JSBSimPlant
-    from aftc_flight.controllers import CONTROLLERS, allocation, filters, ndi
-    from aftc_flight.core import analyzer, detection, nnas
-    from aftc_flight.flight import faults, guidance, onboard, sensors
+    from aftc_flight.controllers import CONTROLLERS
+    from aftc_flight.flight import faults, guidance, sensors
     from aftc_flight.runtime import Recorder
 
     acc: collections.Counter = collections.Counter()
     targets = [
-        ("controller step", CONTROLLERS[ctrl], "step"), ("  outer loop (4.26)-(4.27)", ndi.NDIController, "rate_command"),
-        ("    onboard model f_out", onboard.AirframeOnboard, "outer_f"),
-        ("  onboard model f_in, B", onboard.AirframeOnboard, "inner"),
-        ("  inner loop demand (4.24)", ndi.NDIController, "accel_demand"),
-        ("  NNAS (3 channels)", nnas.NNASBank, "step_estimates"), ("  NNAS (3 channels)", nnas.NNASBank, "step"),
-        ("  detectors", detection.Detector, "step"),
-        ("  fault analyzer", analyzer.FaultAnalyzer, "step"), ("  ganged allocation", allocation.Allocator, "ganged_virtual"),
-        ("  airspeed loop", ndi.NDIController, "throttle"),
-        ("actuator models (ctrl x2 + injector)", filters.ActuatorModel, "step"),
+        ("controller step", CONTROLLERS[ctrl], "step"),
         ("JSBSim step + truth snapshot", JSBSimPlant, "step"), ("  truth snapshot", JSBSimPlant, "truth"),
-        ("truth -> sensor-model input", JSBSimIO, "truth"), ("surface/throttle commands", JSBSimIO, "set_surfaces"),
         ("sensor model", sensors.SensorModel, "measure"), ("guidance (plan lookup)", guidance.GuidancePlan, "at"),
-        ("fault injector", faults.FaultInjector, "apply"),
-        ("true-fault bookkeeping", faults.FaultInjector, "true_deflection_error"),
-        ("recorder", Recorder, "append_row"),
+        ("fault injector", faults.FaultInjector, "apply"), ("recorder", Recorder, "append_row"),
     ]
     saved = []
     for label, cls, name in targets:
@@ -87,7 +133,7 @@ def breakdown(sc, ctrl: str) -> None:
         for cls, name, f in saved:
             setattr(cls, name, f)
     n = r.time_s.size
-    print(f"breakdown ({ctrl}, wrapped run {wall / n * 1e6:.0f} us/step):")
+    print(f"reference breakdown ({ctrl}, wrapped run {wall / n * 1e6:.0f} us/step):")
     for label in dict.fromkeys(label for label, _, _ in targets):
         print(f"  {label:40s} {acc[label] / n * 1e6:7.1f} us/step")
 
@@ -95,27 +141,48 @@ def breakdown(sc, ctrl: str) -> None:
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("controller", nargs="?", default="active-ftc")
-    ap.add_argument("--repeat", type=int, default=5)
+    ap.add_argument("--repeat", type=int, default=7)
+    ap.add_argument("--duration", type=float, default=None, help="seconds of flight (default: the scenario's)")
+    ap.add_argument("--no-compile", action="store_true", help="skip the compile-time measurement")
     ap.add_argument("--breakdown", action="store_true")
     a = ap.parse_args()
     ctrl = a.controller
-    sc = load_scenario(ROOT / "scenarios" / "paper" / "aileron_triangle.yaml")
+    sc = load_scenario(SCENARIO)
+    if a.duration is not None:
+        sc = sc.model_copy(update={"duration_s": a.duration})
+    why = loop.covers(sc, ctrl)
+    if why is not None:
+        sys.exit(f"the compiled loop does not cover {ctrl} on {SCENARIO.name}: {why}")
     dt = float(sc.dt_s)
     n = int(round(sc.duration_s / dt))
-    rb, rc, status = [], [], ""
+    if not a.no_compile:
+        cold, warm = compile_times(ctrl)
+    loop.run(sc.model_copy(update={"duration_s": 0.5}), ctrl, seed=1)  # load the kernels in this process
+    rb, cl, cr, pl, pr, st = [], [], [], [], [], set()
     for _ in range(a.repeat):
         rb.append(bare(n, dt))
-        t0 = time.perf_counter()
-        r = runner.run(sc, ctrl, seed=1)
-        rc.append(r.time_s.size / (time.perf_counter() - t0))
-        status = r.status
-    b, c = statistics.median(rb), statistics.median(rc)
-    print(f"load average    : {' '.join(f'{x:.2f}' for x in os.getloadavg())} (2 cores, shared)")
-    print(f"bare stepping   : {b:10.0f} steps/s  ({1e6 / b:6.1f} us/step, median of {a.repeat})")
-    print(f"closed loop     : {c:10.0f} steps/s  ({1e6 / c:6.1f} us/step; {ctrl}, status {status}, "
-          "incl. setup/trim/metrics)")
-    print(f"ratio           : {c / b:10.3f}  (target >= 0.33)")
-    print(f"real-time factor: {c * dt:10.1f} x")
+        c_loop, c_run, s1, steps = timed(loop.run, sc, ctrl)
+        p_loop, p_run, s2, _ = timed(runner.run, sc, ctrl)
+        cl.append(c_loop)
+        cr.append(c_run)
+        pl.append(p_loop)
+        pr.append(p_run)
+        st.add((s1, s2))
+    med = statistics.median
+    b, c, cw, p, pw = med(rb), med(cl), med(cr), med(pl), med(pr)
+    print(f"scenario        : {SCENARIO.relative_to(ROOT)} ({sc.duration_s:g} s, {steps} steps, dt {dt:.6f} s), "
+          f"controller {ctrl}, statuses (compiled, python) {sorted(st)}")
+    print(f"load average    : {' '.join(f'{x:.2f}' for x in os.getloadavg())} (2 cores, shared); medians of {a.repeat}")
+    print(f"bare JSBSim     : {b:10.0f} steps/s  ({1e6 / b:6.1f} us/step)")
+    print(f"compiled loop   : {c:10.0f} steps/s  ({1e6 / c:6.1f} us/step); whole run() {1e6 / cw:6.1f} us/step")
+    print(f"python loop     : {p:10.0f} steps/s  ({1e6 / p:6.1f} us/step); whole run() {1e6 / pw:6.1f} us/step")
+    print(f"ratio compiled/bare : {c / b:6.3f}  (whole run {cw / b:.3f}; target >= 0.33, stretch 0.5)")
+    print(f"ratio python/bare   : {p / b:6.3f}  (whole run {pw / b:.3f})")
+    print(f"speed-up compiled/python: {c / p:6.1f} x (whole run {cw / pw:.1f} x); "
+          f"real-time factor compiled {c * dt:.0f} x")
+    if not a.no_compile:
+        print(f"compile (empty numba cache, excluded above): {cold:.1f} s; first call with a warm cache: "
+              f"{warm:.2f} s")
     if a.breakdown:
         breakdown(sc, ctrl)
 

@@ -251,7 +251,7 @@ def run(scenario, controller: str, *, seed: int | None = None, sinks: Sequence =
              "tr": SK.truth_from_python(truth0, io._last), "sp": sp, "ss": ss, "meas": np.zeros(L.N_MEAS),
              "cmd": np.zeros(L.N_CMD), "out": np.zeros(L.N_OUT), "ip": ip, "ist": ist,
              "wr": np.zeros(K.N_WR), "evb": np.zeros(1 + 2 * len(injector.items)), "fi": fi,
-             "dt": np.array([dt])}
+             "dt": np.array([dt]), "scr": np.zeros(K.N_SCR)}
     ftc_events = None
     if kind == 1:
         from .ndi_kernel import pack_ndi
@@ -303,8 +303,13 @@ def run(scenario, controller: str, *, seed: int | None = None, sinks: Sequence =
     next_block = 0.1
     n_rec = 0
     ok = True
+    stop_any, fault_bits = K.STOP_PLANT_DIVERGED, K.CODE_FAULT_WRITES | K.CODE_FAULT_EVENTS
+    nonfinite_bit, ctrl_ev_bit = K.CODE_CTRL_NONFINITE, K.CODE_CTRL_EVENTS
+    wr7 = wr[0:7]
+    no_events: tuple = ()
     for k in range(n_steps + 1):
-        t_s = k * dt
+        # -- one numba call: truth (after the previous frame), checks, sensors, guidance, controller,
+        #    faults, record row k --
         if kind:
             code = step_kernel(k, ok, w, noise, tab, fv, rec)
         else:
@@ -316,15 +321,22 @@ def run(scenario, controller: str, *, seed: int | None = None, sinks: Sequence =
                 d = o.diagnostics
                 for key, j in diag_cols:
                     r[j] = d.get(key, 0.0)
-        if code >= K.STOP_PLANT_DIVERGED:
-            status, msg, status_t = _stop_status(code, tr, (k - 1) * dt + dt, plant)
-            break
+        new_ev = no_events
+        if code:
+            if code >= stop_any:
+                status, msg, status_t = _stop_status(code, tr, (k - 1) * dt + dt, plant)
+                break
+            if code & fault_bits:
+                _fault_side_effects(code, io, wr, evb, labels, k * dt, events)
+            if code & nonfinite_bit:
+                status, msg, status_t = STATUS_DIVERGED, "non-finite controller output", k * dt
+            if code & ctrl_ev_bit and kind == 2:
+                t_m = float(meas[L.M_T])  # the controller's clock (Measured.t_s)
+                ftc_events.raise_for_flags(t_m, ftc_flags)
+                new_ev = ftc_events.events_from_flags(t_m, meas, out, ftc_flags)
         n_rec = k + 1
-        if code & (K.CODE_FAULT_WRITES | K.CODE_FAULT_EVENTS):
-            _fault_side_effects(code, io, wr, evb, labels, t_s, events)
-        if code & K.CODE_CTRL_NONFINITE:
-            status, msg, status_t = STATUS_DIVERGED, "non-finite controller output", t_s
-        wl = wr[0:7].tolist()
+        # -- JSBSim commands --
+        wl = wr7.tolist()
         c0(wl[0])
         c1(wl[1])
         c2(wl[2])
@@ -334,13 +346,8 @@ def run(scenario, controller: str, *, seed: int | None = None, sinks: Sequence =
         thr_set(wl[6])
         if pop is not None:
             new_ev = pop()
-        elif code & K.CODE_CTRL_EVENTS:
-            t_m = float(meas[L.M_T])  # the controller's clock (Measured.t_s)
-            ftc_events.raise_for_flags(t_m, ftc_flags)
-            new_ev = ftc_events.events_from_flags(t_m, meas, out, ftc_flags)
-        else:
-            new_ev = ()
         if sinks:
+            t_s = k * dt
             if block_mode:
                 pending.extend(new_ev)
                 if t_s + 1e-9 >= next_block or status != STATUS_OK:
@@ -355,14 +362,15 @@ def run(scenario, controller: str, *, seed: int | None = None, sinks: Sequence =
                 for ev in new_ev:
                     for s in sinks:
                         s.event(ev)
-        events.extend(new_ev)
+        if new_ev:
+            events.extend(new_ev)
         if status != STATUS_OK:
             break
-        if progress is not None and t_s >= next_prog:
-            progress(t_s)
+        if progress is not None and k * dt >= next_prog:
+            progress(k * dt)
             next_prog += 0.1
         if should_stop():
-            status, msg, status_t = STATUS_INTERRUPTED, "interrupted", t_s
+            status, msg, status_t = STATUS_INTERRUPTED, "interrupted", k * dt
             break
         if k == n_steps:
             break

@@ -145,14 +145,13 @@ def pre_step(fresh, ok, raw, pc, tr, sp, ss, z, meas):
 
 
 @numba.njit(cache=True)
-def actuator_step(ip, ist, u, y_out):
+def actuator_step(ip, ist, u, y_out, y):
     r"""One frame of :class:`~aftc_flight.controllers.filters.ActuatorModel`, eq. (4.30):
-    lag :math:`1/(1+\tau s)` (Tustin) → rate limit → delay of ``frames`` → clip."""
+    lag :math:`1/(1+\tau s)` (Tustin) → rate limit → delay of ``frames`` → clip (``y``: scratch (6))."""
     b0, b1, a1 = ip[IP_B0], ip[IP_B1], ip[IP_A1]
     ms = ip[IP_MAXSTEP]
     has_rate = ip[IP_HAS_RATE] != 0.0
     frames = int(ip[IP_FRAMES])
-    y = np.empty(NS)
     for i in range(NS):
         xi = u[i]
         yi = b0 * xi + ist[IS_Z + i]
@@ -178,15 +177,20 @@ def actuator_step(ip, ist, u, y_out):
 
 
 @numba.njit(cache=True)
-def inject_step(k, t_s, tr, u, ip, ist, fi, fv, evb, wr):
+def inject_step(k, t_s, tr, u, ip, ist, fi, fv, evb, wr, scr):
     """:meth:`FaultInjector.apply` for the scenario's actuator faults: which properties change (flags in
     ``wr``), onset/end events (``evb``), the healthy actuator model. Returns the ``CODE_*`` bits."""
     code = 0
     evb[0] = 0
-    bias = np.zeros(NS)
-    eff = np.ones(NS)
-    hold = np.full(NS, math.nan)
-    act = np.zeros(NS)
+    bias = scr[0:NS]
+    eff = scr[NS:2 * NS]
+    hold = scr[2 * NS:3 * NS]
+    act = scr[3 * NS:4 * NS]
+    for i in range(NS):
+        bias[i] = 0.0
+        eff[i] = 1.0
+        hold[i] = math.nan
+        act[i] = 0.0
     nf = fi.shape[0]
     nv = fv.shape[1]
     for m in range(nf):
@@ -275,15 +279,12 @@ def inject_step(k, t_s, tr, u, ip, ist, fi, fv, evb, wr):
         ist[IS_ACTPREV + i] = ist[IS_ACT + i]
         ist[IS_ACT + i] = act[i]
         ist[IS_MPREV + i] = ist[IS_MPOS + i]
-    y = np.empty(NS)
-    actuator_step(ip, ist, u, y)
-    for i in range(NS):
-        ist[IS_MPOS + i] = y[i]
+    actuator_step(ip, ist, u, ist[IS_MPOS:IS_MPOS + NS], scr[4 * NS:5 * NS])
     return code
 
 
 @numba.njit(cache=True)
-def post_step(k, t_s, kind, tr, meas, plan, out, ip, ist, fi, fv, evb, wr, rec):
+def post_step(k, t_s, kind, tr, meas, plan, out, ip, ist, fi, fv, evb, wr, rec, scr):
     """After the controller: output check, faults, JSBSim commands (``wr``) and the record row ``k``.
 
     ``kind``: 0 = the controller ran in Python (its diagnostics are written into ``rec`` by the
@@ -291,7 +292,7 @@ def post_step(k, t_s, kind, tr, meas, plan, out, ip, ist, fi, fv, evb, wr, rec):
     Returns the ``CODE_*`` bits.
     """
     code = 0
-    u = np.empty(NS)
+    u = scr[5 * NS:6 * NS]
     finite = math.isfinite(out[L.O_THROTTLE])
     for i in range(NS):
         u[i] = out[L.O_SURF + i]
@@ -308,7 +309,7 @@ def post_step(k, t_s, kind, tr, meas, plan, out, ip, ist, fi, fv, evb, wr, rec):
             elif x == -math.inf:
                 x = -1.7976931348623157e308
             u[i] = min(max(x, ip[IP_NMIN + i]), ip[IP_NMAX + i])
-    code |= inject_step(k, t_s, tr, u, ip, ist, fi, fv, evb, wr)
+    code |= inject_step(k, t_s, tr, u, ip, ist, fi, fv, evb, wr, scr)
     for i in range(NS):
         wr[W_SURF + i] = u[i]
     thr = out[L.O_THROTTLE]
@@ -348,11 +349,10 @@ def post_step(k, t_s, kind, tr, meas, plan, out, ip, ist, fi, fv, evb, wr, rec):
     r[28] = pk[L.C_X] * R2D
     r[29] = pk[L.C_X + 2] * R2D
     r[30] = pk[L.C_VT]
-    pp = plan[min(k, plan.shape[0] - 1)]
-    r[C_PILOT_BETA] = pp[L.N_CMD]
-    r[C_PILOT_ALPHA] = pp[L.N_CMD + 1]
-    r[C_PILOT_MU] = pp[L.N_CMD + 2]
-    e = np.empty(NS)
+    r[C_PILOT_BETA] = pk[L.N_CMD]
+    r[C_PILOT_ALPHA] = pk[L.N_CMD + 1]
+    r[C_PILOT_MU] = pk[L.N_CMD + 2]
+    e = scr[6 * NS:7 * NS]
     for i in range(NS):
         r[C_SURF + 2 * i] = u[i] * R2D
         r[C_SURF + 2 * i + 1] = tr[T_SURF + i] * R2D
@@ -389,9 +389,11 @@ from .ndi_kernel import ndi_step  # noqa: E402  (after the loop pieces it compos
 #: (offset, length) of each part at ``W[2 i], W[2 i + 1]``; the ``fi`` part is (n_faults × FI_COLS)
 #: row-major; ``C0``..``C5`` are the controller kernel's arrays (NDI: P, S; active FTC: its own).
 WORK_PARTS = ("raw", "pc", "tr", "sp", "ss", "meas", "cmd", "out", "ip", "ist", "wr", "evb", "fi", "dt",
-              "c0", "c1", "c2", "c3", "c4", "c5")
-(H_RAW, H_PC, H_TR, H_SP, H_SS, H_MEAS, H_CMD, H_OUT, H_IP, H_IST, H_WR, H_EVB, H_FI, H_DT,
+              "scr", "c0", "c1", "c2", "c3", "c4", "c5")
+(H_RAW, H_PC, H_TR, H_SP, H_SS, H_MEAS, H_CMD, H_OUT, H_IP, H_IST, H_WR, H_EVB, H_FI, H_DT, H_SCR,
  H_C0, H_C1, H_C2, H_C3, H_C4, H_C5) = range(len(WORK_PARTS))
+#: length of the ``scr`` part (scratch of one step; no meaning between steps)
+N_SCR = 7 * NS
 N_HEADER = 2 * len(WORK_PARTS)
 
 
@@ -447,7 +449,8 @@ def _pre(k, ok, w, noise, plan):
 @numba.njit(cache=True)
 def _post(k, kind, w, plan, fv, rec):
     return post_step(k, k * part(w, H_DT)[0], kind, part(w, H_TR), part(w, H_MEAS), plan, part(w, H_OUT),
-                     part(w, H_IP), part(w, H_IST), _fi(w), fv, part(w, H_EVB), part(w, H_WR), rec)
+                     part(w, H_IP), part(w, H_IST), _fi(w), fv, part(w, H_EVB), part(w, H_WR), rec,
+                     part(w, H_SCR))
 
 
 @numba.njit(cache=True)
