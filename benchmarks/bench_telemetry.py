@@ -13,8 +13,9 @@ step (``time.thread_time``: what the loop pays), and the whole process's CPU tim
 ``--mode loop``: end-to-end throughput ratio telemetry on (Rerun save + MAVLink at default rates) / off
 on the paper aileron scenario, alternating runs so both see the same machine load, for each
 ``--durations``: on the compiled loop (``aftc_flight.fast.loop``) when it exists and covers the
-scenario (``covers(scenario, controller, sinks)`` is None), and on the Python flight runner
-(``--python`` or when the compiled loop is unavailable). ``--synthetic`` uses the SyntheticFlight
+scenario (``covers(scenario, controller, sinks)`` is None; it refuses sinks that poll run-time
+injections, so the MAVLink sink is then measured through its outbound side only), and on the Python
+flight runner (``--python``, or when the compiled loop is unavailable). ``--synthetic`` uses the SyntheticFlight
 stream as the "loop" instead (a cheap loop, so the ratio is a worst case).
 
 Usage: python benchmarks/bench_telemetry.py [--mode sinks|loop|all] [--duration S] [--durations 20,60]
@@ -102,7 +103,7 @@ def deliver(sink, form: str, meta, t, rows, events, result, block_n: int, maps=N
         for i in range(n):
             while j < len(ev) and ev_at[j] <= i:
                 sink.event(ev[j]); j += 1
-            row[:] = rows[i].tolist()  # the runner fills its reused row (its cost, excluded below)
+            row[:] = rows[i].tolist()  # the runner fills its reused row (its cost: in the NullSink baseline)
             sink.step_row(tl[i], row)
     else:
         for i in range(0, n, block_n):
@@ -115,17 +116,20 @@ def deliver(sink, form: str, meta, t, rows, events, result, block_n: int, maps=N
     return th, time.process_time() - p0, time.perf_counter() - w0
 
 
-def row_fill_cost(rows) -> float:
-    """Main-thread CPU of filling the reused row (subtracted from step_row: the runner pays it anyway)."""
-    row = [0.0] * rows.shape[1]
-    th0 = time.thread_time()
-    for r in rows:
-        row[:] = r.tolist()
-    return time.thread_time() - th0
+class NullSink:
+    """Does nothing: the delivery loop's own cost (filling the reused row, slicing blocks), subtracted."""
+
+    def start(self, meta): pass
+    def step(self, t_s, values): pass
+    def step_row(self, t_s, row): pass
+    def step_block(self, t_s, rows): pass
+    def event(self, event): pass
+    def finish(self, result): pass
 
 
 def sinks_mode(a) -> None:
     from aftc_flight.telemetry import Pacer
+    from aftc_flight.telemetry.factory import SAVE_FLUSH_S
     from aftc_flight.telemetry.mavlink_link import MavlinkSink
     from aftc_flight.telemetry.rerun_sink import RerunSink
 
@@ -134,7 +138,6 @@ def sinks_mode(a) -> None:
     maps = [dict(zip(names, r)) for r in rows.tolist()]
     block_n = max(1, int(round(a.block_s / meta.dt_s)))
     n = len(t)
-    fill = row_fill_cost(rows)
     gcs = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
     gcs.bind(("127.0.0.1", 0))
     gcs.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 1 << 22)
@@ -147,7 +150,7 @@ def sinks_mode(a) -> None:
             k[0] += 1
             out = []
             if kind in ("rerun", "all"):
-                out.append(RerunSink("save", path=Path(tmp) / f"{k[0]}.rrd", flush_every_s=2.0))
+                out.append(RerunSink("save", path=Path(tmp) / f"{k[0]}.rrd", flush_every_s=SAVE_FLUSH_S))
             if kind in ("mavlink", "all"):
                 out.append(MavlinkSink(url, tlog_path=Path(tmp) / f"{k[0]}.tlog"))
             if kind in ("pacer", "all"):
@@ -174,19 +177,20 @@ def sinks_mode(a) -> None:
                 [s.finish(r) for s in self.s]
 
         forms = ("step", "step_row", "step_block")
-        print(f"sinks: {n} steps ({a.duration:g} s at 120 Hz, {len(names)} signals), blocks of {block_n} steps "
+        print(f"sinks: {n} steps ({a.duration:g} s at 120 Hz, {len(names)} signals, Rerun batches of {SAVE_FLUSH_S:g} s), blocks of {block_n} steps "
               f"({block_n * meta.dt_s:g} s), best of {a.repeats}; us per step")
         print(f"{'sink':<18}" + "".join(f"{f + ' main':>16}" for f in forms) + "".join(f"{f + ' cpu':>15}" for f in forms))
         deliver(Fan(build("all")), "step_block", meta, t, rows, events, result, block_n, maps)  # warm-up
+        base = {f: min(deliver(Fan([NullSink()]), f, meta, t, rows, events, result, block_n, maps)[0]
+                       for _ in range(a.repeats)) for f in forms}
         for kind in ("rerun", "mavlink", "pacer", "all"):
             main, cpu = {}, {}
             for f in forms:
                 best_m, best_c = [], []
                 for _ in range(a.repeats):
                     th, pc, _w = deliver(Fan(build(kind)), f, meta, t, rows, events, result, block_n, maps)
-                    if f == "step_row":
-                        th -= fill
-                        pc -= fill
+                    th -= base[f]
+                    pc -= base[f]
                     best_m.append(th)
                     best_c.append(pc)
                     while True:
@@ -199,10 +203,25 @@ def sinks_mode(a) -> None:
             print(f"{label:<18}" + "".join(f"{main[f]:16.2f}" for f in forms) + "".join(f"{cpu[f]:15.2f}" for f in forms))
     gcs.close()
     print("main = main-thread CPU in the delivery calls (what the loop pays); cpu = process CPU incl. "
-          "Rerun's threads and finish (what the machine pays)")
+          "Rerun's threads and finish (what the machine pays); both minus a do-nothing sink's delivery loop")
 
 
 # ----------------------------------------------------------------------------------------- loop mode
+class OutboundOnly:
+    """A MavlinkSink seen without ``poll_injections`` (streams, heartbeat, replies to requests and the
+    tlog unchanged; injected failures are acknowledged but never applied): the compiled loop refuses
+    sinks that poll injections until it polls between blocks, and this measures the streaming cost."""
+
+    def __init__(self, inner) -> None:
+        self.inner = inner
+        for name in ("start", "step", "step_row", "step_block", "event", "finish", "close"):
+            setattr(self, name, getattr(inner, name))
+
+    @property
+    def stats(self):
+        return self.inner.stats
+
+
 def loop_mode(a) -> None:
     from aftc_flight.telemetry.mavlink_link import MavlinkSink
     from aftc_flight.telemetry.rerun_sink import RerunSink
@@ -213,42 +232,57 @@ def loop_mode(a) -> None:
     gcs.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 1 << 22)
     port = gcs.getsockname()[1]
 
-    def telemetry(tmp, k):
-        return [RerunSink("save", path=Path(tmp) / f"t{k}.rrd", flush_every_s=2.0),
-                MavlinkSink(f"udpout:127.0.0.1:{port}", tlog_path=Path(tmp) / f"t{k}.tlog")]
+    from aftc_flight.telemetry.factory import SAVE_FLUSH_S
+
+    def telemetry(tmp, k, outbound_only=False):
+        """Rerun save + MAVLink at default rates with a tlog, as ``--rerun save --mavlink URL`` builds
+        them (without the Pacer: throughput, not real time)."""
+        ml = MavlinkSink(f"udpout:127.0.0.1:{port}", tlog_path=Path(tmp) / f"t{k}.tlog")
+        return [RerunSink("save", path=Path(tmp) / f"t{k}.rrd", flush_every_s=SAVE_FLUSH_S),
+                OutboundOnly(ml) if outbound_only else ml]
 
     loops = []
     if a.synthetic:
         from aftc_flight.telemetry import SyntheticFlight
 
-        loops.append(("SyntheticFlight (kinematic stand-in)", lambda d, sinks: SyntheticFlight(d).run(sinks)))
+        loops.append(("SyntheticFlight (kinematic stand-in)", lambda d, sinks: SyntheticFlight(d).run(sinks), False))
     else:
         from aftc_flight.scenario import load_scenario
 
         base = load_scenario(ROOT / "scenarios/paper/aileron_triangle.yaml")
         fast = None
-        if not a.python:
-            try:
-                from aftc_flight.fast import loop as fast
-            except ImportError as exc:
-                print(f"compiled loop: not available ({exc}); Python flight runner only")
+        try:
+            from aftc_flight.fast import loop as fast
+        except ImportError as exc:
+            print(f"compiled loop: not available ({exc}); Python flight runner only")
         if fast is not None:
             with tempfile.TemporaryDirectory() as tmp:
-                why = fast.covers(base, "active-ftc", telemetry(tmp, "probe"))
+                probe = telemetry(tmp, "probe")
+                why = fast.covers(base, "active-ftc", probe)
+                outbound = False
+                if why is not None and "poll_injections" in why:
+                    print(f"compiled loop: refuses the MAVLink sink ({why}); measured with its outbound "
+                          "side only (streams, heartbeat, tlog; no injection polling)")
+                    outbound = True
+                    why = fast.covers(base, "active-ftc", telemetry(tmp, "probe2", True))
+                for sk in probe:
+                    sk.close()
             if why is None:
-                loops.append(("compiled loop (aftc_flight.fast.loop), paper aileron triangle, active-ftc",
+                blocks = all(callable(getattr(sk, "step_block", None)) for sk in probe)
+                loops.append((f"compiled loop (aftc_flight.fast.loop; sinks get {'step_block' if blocks else 'step_row'}), "
+                              "paper aileron triangle, active-ftc",
                               lambda d, sinks: fast.run(base.model_copy(update={"duration_s": d}), "active-ftc",
-                                                        sinks=sinks)))
+                                                        sinks=sinks), outbound))
             else:
                 print(f"compiled loop: does not cover the scenario with telemetry: {why}")
         if a.python or not loops:
             from aftc_flight.flight import runner
 
-            loops.append(("Python flight runner, paper aileron triangle, active-ftc",
+            loops.append(("Python flight runner (sinks get step_row), paper aileron triangle, active-ftc",
                           lambda d, sinks: runner.run(base.model_copy(update={"duration_s": d}), "active-ftc",
-                                                      sinks=sinks)))
+                                                      sinks=sinks), False))
 
-    for label, fly in loops:
+    for label, fly, outbound in loops:
         for d in durations:
             off, on, sent, size = [], [], {}, 0
             with tempfile.TemporaryDirectory() as tmp:
@@ -260,10 +294,10 @@ def loop_mode(a) -> None:
                     return len(res.time_s) / (time.perf_counter() - t0)
 
                 timed([])  # warm-up: imports, JSBSim load, compiled kernels
-                timed(telemetry(tmp, "warm"))
+                timed(telemetry(tmp, "warm", outbound))
                 for k in range(a.repeats):
                     off.append(timed([]))
-                    sinks = telemetry(tmp, k)
+                    sinks = telemetry(tmp, k, outbound)
                     on.append(timed(sinks))
                     sent = sinks[1].stats["sent"]
                     while True:
@@ -291,7 +325,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--durations", default="20,60", help="simulated seconds per loop-mode run, comma separated")
     ap.add_argument("--repeats", type=int, default=3, help="runs per configuration")
     ap.add_argument("--block-s", type=float, default=0.1, help="block length for step_block (sim s)")
-    ap.add_argument("--python", action="store_true", help="loop mode: also/only the Python flight runner")
+    ap.add_argument("--python", action="store_true", help="loop mode: also the Python flight runner")
     ap.add_argument("--synthetic", action="store_true", help="loop mode: SyntheticFlight instead of JSBSim")
     a = ap.parse_args(argv)
     if a.duration <= 0 or a.repeats < 1 or a.block_s <= 0:

@@ -57,6 +57,7 @@ _EPS_S = 1e-9
 _log = logging.getLogger("aftc_flight.telemetry")
 _D2R = math.pi / 180.0
 _STATUSTEXT_PER_S = 20  # flood guard, per simulated second
+_DATAGRAM_BYTES = 1400  # frames per UDP datagram up to this size (below a 1500-byte Ethernet MTU)
 
 # MAVLink enum values used below (common.xml)
 _MAV_TYPE_GENERIC, _MAV_TYPE_FIXED_WING, _MAV_AUTOPILOT_GENERIC, _MAV_TYPE_GCS = 0, 1, 0, 6
@@ -232,6 +233,7 @@ class MavlinkSink:
         self._state_override: int | None = None
         self._last_cmd: dict[tuple[int, int], tuple] = {}
         self.closed = False
+        self._outbox: list[bytes] | None = None  # frames of the current step/block (UDP), see _end_batch
         # stream -> sender function (unbound: bound methods here would make a reference cycle and
         # delay the finalizer that closes the socket of a dropped sink)
         cls = type(self)
@@ -304,7 +306,11 @@ class MavlinkSink:
         if self._home is None:
             self._home = (_f(values, "lat_deg"), _f(values, "lon_deg"), _f(values, "alt_m"))
         if t_s >= self._next_any - _EPS_S:
-            self._send_due(t_s, values)
+            self._begin_batch()
+            try:
+                self._send_due(t_s, values)
+            finally:
+                self._end_batch()
         if t_s >= self._next_rx - _EPS_S:
             self._next_rx = t_s + self._rx_dt_s
             self.service()
@@ -341,14 +347,18 @@ class MavlinkSink:
             first = dict(zip(names, r[0].tolist()))
             self._home = (_f(first, "lat_deg"), _f(first, "lon_deg"), _f(first, "alt_m"))
         i = 0
-        while True:
-            j = i + int(np.searchsorted(t[i:], self._next_any - _EPS_S, side="left"))
-            if j >= k:
-                break
-            tj = float(t[j])
-            self._t = tj
-            self._send_due(tj, dict(zip(names, r[j].tolist())))
-            i = j + 1
+        self._begin_batch()
+        try:
+            while True:
+                j = i + int(t[i:].searchsorted(self._next_any - _EPS_S, side="left"))
+                if j >= k:
+                    break
+                tj = float(t[j])
+                self._t = tj
+                self._send_due(tj, dict(zip(names, r[j].tolist())))
+                i = j + 1
+        finally:
+            self._end_batch()
         last = float(t[-1])
         self._last_block_t = last
         self._t = last
@@ -420,12 +430,40 @@ class MavlinkSink:
     def _send(self, msg: Any) -> None:
         if self.closed:
             return
+        if self._outbox:  # keep the frame order on the wire
+            self._end_batch()
+            self._begin_batch()
         self._mav.send(msg)
         if self._tlog is not None:
             self._tlog.write(self._stamp_us(self._t), msg.get_msgbuf())
         sent = self.stats["sent"]
         name = msg.get_type()
         sent[name] = sent.get(name, 0) + 1
+
+    def _begin_batch(self) -> None:
+        """Collect the streamed frames of this step (or block) to send them in few datagrams (UDP)."""
+        if self._datagrams:
+            self._outbox = []
+
+    def _end_batch(self) -> None:
+        """Send the collected frames, concatenated into datagrams of at most ``_DATAGRAM_BYTES``.
+
+        Several MAVLink frames per UDP datagram is what PX4 and ArduPilot send too; ground stations
+        parse a datagram as a byte stream. It saves a ``sendto`` per frame.
+        """
+        box, self._outbox = self._outbox, None
+        if not box:
+            return
+        write = self._transport.write
+        part: list[bytes] = []
+        size = 0
+        for buf in box:
+            if size + len(buf) > _DATAGRAM_BYTES and part:
+                write(b"".join(part))
+                part, size = [], 0
+            part.append(buf)
+            size += len(buf)
+        write(b"".join(part))
 
     def _emit(self, name: str, args: tuple) -> None:
         """Send a streamed message given as its ``<name>_encode`` arguments: framed by
@@ -438,7 +476,10 @@ class MavlinkSink:
             self._send(getattr(self._mav, _ENCODE[name])(*args))
             return
         buf = frames.encode(name, args)
-        self._transport.write(buf)
+        if self._outbox is not None:
+            self._outbox.append(buf)
+        else:
+            self._transport.write(buf)
         if self._tlog is not None:
             self._tlog.write(self._stamp_us(self._t), buf)
         sent = self.stats["sent"]

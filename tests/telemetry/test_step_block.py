@@ -267,3 +267,52 @@ def test_schedule_picks_is_the_per_step_rule():
                 nxt = max(nxt + period, ti)
         got, nxt_b = schedule_picks(t, 0.05, period, 1e-9)
         assert got == want and nxt_b == nxt, period
+
+
+@pytest.mark.parametrize("sizes", [None, [12]], ids=["per step", "0.1 s blocks"])
+def test_udp_datagrams_carry_the_tlog_frames_in_order(flight, tmp_path, sizes):
+    """A step's (or block's) frames go out concatenated in datagrams of <= 1400 bytes, in tlog order."""
+    rx = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    rx.bind(("127.0.0.1", 0))
+    rx.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 1 << 22)
+    rx.setblocking(False)
+    grams = []
+
+    class Drain:  # reads the socket between steps/blocks so its buffer never overflows
+        def start(self, meta): pass
+        def step_row(self, t, r): self.drain()
+        def step_block(self, t, r): self.drain()
+        def event(self, e): pass
+        def finish(self, r): self.drain()
+        def drain(self):
+            while True:
+                try:
+                    grams.append(rx.recv(65535))
+                except BlockingIOError:
+                    return
+
+    try:
+        sink = MavlinkSink(f"udpout:127.0.0.1:{rx.getsockname()[1]}", tlog_path=tmp_path / "a.tlog")
+        drain = Drain()
+        fan = _Fan(sink, drain)
+        if sizes is None:
+            per_step(flight, fan, events=False)
+        else:
+            blocks(flight, fan, sizes, events=False)
+        drain.drain()
+    finally:
+        rx.close()
+    tlog = [bytes(m.get_msgbuf()) for m in _tlog_messages(tmp_path / "a.tlog")]
+    assert max(len(g) for g in grams) <= 1400 and len(grams) < len(tlog) / 2
+    assert b"".join(grams) == b"".join(tlog)
+
+
+class _Fan:
+    def __init__(self, *sinks):
+        self.sinks = sinks
+
+    def __getattr__(self, name):
+        def call(*a):
+            for s in self.sinks:
+                getattr(s, name)(*a)
+        return call
