@@ -651,9 +651,15 @@ class CompiledActiveFTC:
 
     name = "active-ftc"
 
-    def __init__(self, model, alloc, dt_s: float, **kwargs) -> None:
+    def __init__(self, model, alloc, dt_s: float, gains=None, fdi=None, actuator: tuple = (0.0424, 0.02),
+                 accel_filter: tuple[float, float] | None = None, thresholds_rad: np.ndarray | None = None,
+                 persistence_s: float | None = None, clear_fraction: float | None = None,
+                 reallocation: bool = True) -> None:
         from ..controllers.active_ftc import ActiveFTCController
-        self._init_from(ActiveFTCController(model, alloc, dt_s, **kwargs))
+        from ..controllers.defaults import DEFAULT_FDI, DEFAULT_GAINS
+        self._init_from(ActiveFTCController(
+            model, alloc, dt_s, DEFAULT_GAINS if gains is None else gains, DEFAULT_FDI if fdi is None else fdi,
+            actuator, accel_filter, thresholds_rad, persistence_s, clear_fraction, reallocation))
 
     @classmethod
     def from_controller(cls, ctrl) -> "CompiledActiveFTC":

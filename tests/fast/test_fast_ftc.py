@@ -184,6 +184,8 @@ def _capture(path: str, duration_s: float):
         c.reset(*box["reset"])
         return c
 
+    make_fresh.build_args = (a, k)
+    make_fresh.reset_args = box["reset"]
     return make_fresh, box["rec"].steps, res
 
 
@@ -327,3 +329,40 @@ def test_nnas_raise_mode_error_through_the_kernel(recorded):
         c.step(bad, cmd)
     assert str(got_err.value) == str(ref_err.value)
     assert c.flags[F.F_ERROR] == F.ERR_NNAS
+
+
+@pytest.mark.jsbsim
+@pytest.mark.parametrize("variant", [
+    {"compensate": "isolated", "actuator_lead": False},
+    {"surface_monitor": False, "gain_window_s": 0.0},
+    {"reallocation": False},
+])
+def test_non_default_settings_replay(recorded, variant):
+    """Switches of FDISettings / the constructor the shipped scenarios do not use, on the stuck case."""
+    import dataclasses
+
+    from aftc_flight.controllers.active_ftc import ActiveFTCController
+    from aftc_flight.controllers.defaults import DEFAULT_FDI
+    from aftc_flight.fast.ftc_kernel import CompiledActiveFTC
+
+    make_fresh, steps, _ = recorded["right_aileron_stuck"]
+    ref0 = make_fresh()
+    kw = dict(actuator=ref0.actuator, accel_filter=ref0.accel_filter, thresholds_rad=ref0.thresholds_rad,
+              reallocation=variant.get("reallocation", True))
+    fdi = dataclasses.replace(DEFAULT_FDI, **{k: v for k, v in variant.items() if k != "reallocation"})
+    args = (ref0.model, ref0.allocator.config, ref0.dt_s)
+    ref = ActiveFTCController(*args, fdi=fdi, **kw)
+    got = CompiledActiveFTC(*args, fdi=fdi, **kw)  # the drop-in's own constructor
+    ref.reset(*make_fresh.reset_args)
+    got.reset(*make_fresh.reset_args)
+    du = 0.0
+    ev_ref, ev_got = [], []
+    for m, cmd, _, _ in steps:
+        a, b = ref.step(m, cmd), got.step(m, cmd)
+        du = max(du, float(np.max(np.abs(a.surf_cmd_rad - b.surf_cmd_rad))))
+        assert [a.diagnostics[k] for k in a.diagnostics if k.startswith(("alarm_", "failed_"))] == \
+            [b.diagnostics[k] for k in a.diagnostics if k.startswith(("alarm_", "failed_"))]
+        ev_ref += ref.pop_events()
+        ev_got += got.pop_events()
+    assert du <= 1e-9
+    assert ev_got == ev_ref and ev_ref
