@@ -166,8 +166,8 @@ def run(scenario, controller: str, *, seed: int | None = None, sinks: Sequence =
     from ..controllers.allocation import AllocatorConfig
     from ..controllers.defaults import DEFAULT_FDI
     from ..flight import runner as R
-    from ..flight.faults import FaultInjector, sensor_faults
-    from ..flight.guidance import build_plan
+    from ..flight.faults import FaultInjector, sensor_faults, sensor_links
+    from .plan_kernel import build_plan_fast
     from ..flight.metrics import flight_metrics
     from ..flight.onboard import AirframeOnboard
     from ..flight.plant import JSBSimIO
@@ -187,7 +187,7 @@ def run(scenario, controller: str, *, seed: int | None = None, sinks: Sequence =
 
     if controller not in CONTROLLERS:
         return fail(f"unknown controller {controller!r}; known: {', '.join(CONTROLLERS)}")
-    refused = R.unsupported_faults(scenario.faults)
+    refused = R.unsupported_faults(scenario.faults, dt, n_steps, seed)
     if refused:
         return fail(f"faults[{refused[0][0]}]: {refused[0][1]}")
     why = covers(scenario, controller, sinks, python_controller=True)
@@ -214,12 +214,15 @@ def run(scenario, controller: str, *, seed: int | None = None, sinks: Sequence =
         io.set_environment(scenario.environment.turbulence, scenario.environment.wind_ned_mps, seed)
         rng = np.random.default_rng(seed)
         sensors = SensorModel(dt, dict(scenario.sensors.noise), dict(scenario.sensors.bias),
-                              scenario.sensors.angular_accel, rng, faults=sensor_faults(scenario.faults, seed))
+                              scenario.sensors.angular_accel, rng, faults=sensor_faults(scenario.faults, seed),
+                              links=sensor_links(scenario.faults, seed, dt, n_steps))
         alloc = AllocatorConfig(SURFACES, GANGED_TO_SURFACES, u_min, u_max, np.ones(len(SURFACES)))
         ctrl = R.build_controller(controller, model, alloc, dt, sensors, data, scenario.detector, rate)
         injector = FaultInjector(scenario.faults, io, dt, n_steps, seed, data, rate)
     except (ValueError, RuntimeError) as e:
         return fail(str(e).splitlines()[0])
+    if sensors.faults or sensors.links is not None or getattr(injector, "links", None) is not None:
+        return fail("compiled loop: sensor or link faults reached the set-up (covers() should refuse them)")
 
     truth0 = io.truth()
     sensors.reset(truth0)
@@ -233,7 +236,7 @@ def run(scenario, controller: str, *, seed: int | None = None, sinks: Sequence =
             return np.full(np.shape(t), trim_value)
         return scenario.command_values(sig, t, trim_value)
 
-    plan = build_plan(profile, scenario.duration_s, dt, trim)
+    plan = build_plan_fast(profile, scenario.duration_s, dt, trim)  # == guidance.build_plan, bit for bit
     ctrl.reset(m0, trim_surf, truth0.throttle)
     thresholds_deg = {c: float(getattr(ctrl, "thresholds_rad", DEFAULT_FDI.thresholds_rad)[i] * R.R2D)
                       for i, c in enumerate(channels)}

@@ -228,3 +228,31 @@ def test_covers_reasons():
         assert loop.covers(s2, "ndi") == why
         r = loop.run(s2, "ndi")
         assert r.status == "error" and r.engine == "compiled"
+
+
+@pytest.mark.parametrize("rel", ["paper/aileron_triangle.yaml", "paper/rudder_triangle.yaml",
+                                 "realistic/aileron_bias_step.yaml", "realistic/fault_free_120s.yaml"])
+def test_compiled_plan_equals_build_plan(rel):
+    from aftc_flight.fast.plan_kernel import build_plan_fast
+    from aftc_flight.flight.guidance import build_plan
+
+    sc = load_scenario(ROOT / "scenarios" / rel)
+    trim = {"alpha_deg": 2.6, "beta_deg": 0.0, "mu_deg": 0.0, "vt_mps": 41.0}
+
+    def profile(sig, t, tv):
+        return np.full(np.shape(t), tv) if sig not in sc.commands else sc.command_values(sig, t, tv)
+
+    a = build_plan(profile, sc.duration_s, sc.dt_s, trim)
+    b = build_plan_fast(profile, sc.duration_s, sc.dt_s, trim)
+    for k in ("t_s", "pilot_rad", "cmd_rad", "cmd_dot_radps", "vt_cmd_mps", "cmd_ddot_radps2"):
+        assert np.array_equal(getattr(a, k), getattr(b, k)), k
+    assert np.ptp(a.cmd_rad[:, 2]) > 0.1  # a real bank command went through the prefilter
+
+
+def test_plan_product_form_reproduces_numpy():
+    from aftc_flight.fast.plan_kernel import FORM_FMA, FORM_PLAIN, product_form
+    from aftc_flight.flight.guidance import prefilter_matrices
+
+    ad, _ = prefilter_matrices(1.0 / 120.0)
+    assert product_form(ad) in (FORM_FMA, FORM_PLAIN)
+    assert product_form(np.array([[0.1, 0.2], [0.3, 0.4]])) in (FORM_FMA, FORM_PLAIN)
