@@ -32,6 +32,12 @@ State ``SA`` (flat float64, ``N_SALLOC``), what ``Allocator.declare_failed`` / `
 ``SA_HCMD``      24     the frozen command (rad, 6)
 ===============  =====  =====================================================================
 
+Hot path without reference counting: the functions used on every healthy step (``ganged_virtual``,
+``to_surfaces``, ``allocate`` while nothing is declared failed, the 3×3 helpers, ``declare_failed``,
+``reconfigured``) allocate nothing and are compiled with ``_nrt=False``; the saturated and
+reconfigured paths (``_ganged_redistribute``, ``_allocate_reconfigured`` and the solvers) allocate
+their temporaries and run with numba's runtime as usual.
+
 Non-finite matrices: where numpy's SVD would raise ``LinAlgError`` (a NaN effectiveness matrix,
 i.e. a NaN dynamic pressure) these kernels return NaN surface commands instead (the loop reports a
 non-finite controller output).
@@ -93,7 +99,7 @@ def pack_alloc(allocator) -> tuple[np.ndarray, np.ndarray]:
 
 
 # ------------------------------------------------------------------ small helpers
-@numba.njit(cache=True)
+@numba.njit(cache=True, _nrt=False)
 def clip_float(y, lo, hi):
     """``np.minimum(np.maximum(y, lo), hi)`` with numpy's NaN propagation (``filters.clip_float``)."""
     if y >= lo:
@@ -109,7 +115,7 @@ def clip_float(y, lo, hi):
     return math.nan
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, _nrt=False)
 def _inv3_t(a00, a01, a02, a10, a11, a12, a20, a21, a22):
     """Adjugate inverse of ``allocation.inv3`` on scalars: ``(ok, (9 entries row-major))``."""
     c00 = a11 * a22 - a12 * a21
@@ -125,7 +131,7 @@ def _inv3_t(a00, a01, a02, a10, a11, a12, a20, a21, a22):
                   c20 * d, (a01 * a20 - a00 * a21) * d, (a00 * a11 - a01 * a10) * d)
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, _nrt=False)
 def inv3(a, out):
     r"""Inverse of a 3×3 matrix by its adjugate, :math:`A^{-1} = \mathrm{adj}(A)/\det A` (``allocation.inv3``).
 
@@ -140,7 +146,7 @@ def inv3(a, out):
     return ok
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, _nrt=False)
 def mul3(m, v, out):
     """3×3 matrix times 3-vector into ``out`` (``allocation.mul3``)."""
     v0 = v[0]
@@ -151,7 +157,7 @@ def mul3(m, v, out):
     out[2] = m[2, 0] * v0 + m[2, 1] * v1 + m[2, 2] * v2
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, _nrt=True)
 def _matvec(a, x):
     """a @ x for a 2-D ``a`` and 1-D ``x`` (plain loops, left-to-right sums)."""
     k, n = a.shape
@@ -164,7 +170,7 @@ def _matvec(a, x):
     return y
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, _nrt=True)
 def _all_finite2(a):
     for i in range(a.shape[0]):
         for j in range(a.shape[1]):
@@ -173,7 +179,7 @@ def _all_finite2(a):
     return True
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, _nrt=True)
 def ganging_of(pa):
     """The ganging matrix T (6×3) as a new array."""
     t = np.empty((N_SURF, 3))
@@ -183,7 +189,7 @@ def ganging_of(pa):
     return t
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, _nrt=False)
 def _gin_entry(pa, b, i, j):
     s = 0.0
     for k in range(N_SURF):
@@ -191,7 +197,7 @@ def _gin_entry(pa, b, i, j):
     return s
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, _nrt=False)
 def ganged_gin(pa, b, out):
     r""":math:`g_{in} = B T` (3×3), the seed's ganged control matrix of eq. (4.18), into ``out``."""
     for i in range(3):
@@ -205,7 +211,7 @@ def ganged_gin(pa, b, out):
 _EPS = 2.220446049250313e-16
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, _nrt=True)
 def sym_eig(a):
     """Eigen-decomposition of a small symmetric matrix by cyclic Jacobi rotations.
 
@@ -254,7 +260,7 @@ def sym_eig(a):
     return lam, v
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, _nrt=True)
 def pinv_psd(g, rcond):
     r"""Pseudo-inverse of a symmetric positive semidefinite matrix, as ``numpy.linalg.pinv(g, rcond)``.
 
@@ -277,7 +283,7 @@ def pinv_psd(g, rcond):
     return out
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, _nrt=True)
 def lstsq_qr(a, y):
     r"""Least-squares solution of :math:`\min\|a x - y\|` for a full-column-rank ``a`` (m ≥ n), by
     Householder QR (as ``numpy.linalg.lstsq`` to rounding in that case).
@@ -333,7 +339,7 @@ def lstsq_qr(a, y):
     return True, x
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, _nrt=True)
 def lstsq_min_norm(a, y):
     r"""Minimum-norm least squares :math:`a^{+} y` for any ``a``: QR when ``a`` has full column rank,
     else :math:`a^T (a a^T)^{+} y` (the rank-deficient case, cutoff ``eps·max(m, n)`` of the
@@ -361,7 +367,7 @@ def lstsq_min_norm(a, y):
 
 
 # ------------------------------------------------------------------ solvers
-@numba.njit(cache=True)
+@numba.njit(cache=True, _nrt=True)
 def weighted_pinv(b, w_inv):
     r"""Weighted minimum-norm right inverse :math:`W^{-1}B^T(BW^{-1}B^T)^{+}` (``allocation.weighted_pinv``).
 
@@ -393,7 +399,7 @@ def weighted_pinv(b, w_inv):
     return out
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, _nrt=True)
 def redistributed_pinv(b, nu, u_min, u_max, w_inv, u_pref, u_out):
     r"""Redistributed weighted pseudo-inverse with position limits (``allocation.redistributed_pinv``).
 
@@ -450,7 +456,7 @@ def redistributed_pinv(b, nu, u_min, u_max, w_inv, u_pref, u_out):
         u_out[j] = u[j]
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, _nrt=True)
 def priority_wls(b, nu, u_min, u_max, w_axis, lam, free_in, u_pref, u_out):
     r"""Bounded, axis-weighted regularised least squares (``allocation.priority_wls``).
 
@@ -512,7 +518,7 @@ def priority_wls(b, nu, u_min, u_max, w_axis, lam, free_in, u_pref, u_out):
 
 
 # ------------------------------------------------------------------ the Allocator's methods
-@numba.njit(cache=True)
+@numba.njit(cache=True, _nrt=False)
 def _ganged_tail(pa, b, nu, ok, gi, v_out):
     """Rest of ``Allocator.ganged_virtual`` once g_in^-1 is known (``ok`` False: singular)."""
     if ok:
@@ -527,7 +533,12 @@ def _ganged_tail(pa, b, nu, ok, gi, v_out):
         v_out[2] = x2
         if abs(x0) <= pa[PA_CHLIM] and abs(x1) <= pa[PA_CHLIM + 1] and abs(x2) <= pa[PA_CHLIM + 2]:
             return
-    # a channel saturates (or g_in is singular): redistribute within the channel limits
+    _ganged_redistribute(pa, b, nu, v_out)
+
+
+@numba.njit(cache=True, _nrt=True)
+def _ganged_redistribute(pa, b, nu, v_out):
+    """A channel saturates (or g_in is singular): redistribute within the channel limits."""
     g_in = np.empty((3, 3))
     ganged_gin(pa, b, g_in)
     lo = np.empty(3)
@@ -538,7 +549,7 @@ def _ganged_tail(pa, b, nu, ok, gi, v_out):
     redistributed_pinv(g_in, nu, lo, hi, np.ones(3), np.zeros(3), v_out)
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, _nrt=False)
 def _ganged_auto(pa, b, nu, v_out):
     """``Allocator.ganged_virtual(b, nu)`` (g_in^-1 computed here)."""
     ok, gi = _inv3_t(_gin_entry(pa, b, 0, 0), _gin_entry(pa, b, 0, 1), _gin_entry(pa, b, 0, 2),
@@ -547,7 +558,7 @@ def _ganged_auto(pa, b, nu, v_out):
     _ganged_tail(pa, b, nu, ok, gi, v_out)
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, _nrt=False)
 def ganged_virtual(pa, b, nu, g_inv, inv_ok, v_out):
     r"""Channel deflections :math:`v = g_{in}^{-1}\nu` of seed eq. (4.23) within the channel limits
     (``Allocator.ganged_virtual``), redistributed when a channel saturates.
@@ -573,7 +584,7 @@ def ganged_virtual(pa, b, nu, g_inv, inv_ok, v_out):
         _ganged_auto(pa, b, nu, v_out)
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, _nrt=False)
 def to_surfaces(pa, v, u_out):
     r"""Surface deflections :math:`\mathrm{clip}(T v)` within the surface limits (``Allocator.to_surfaces``)."""
     v0 = v[0]
@@ -584,13 +595,13 @@ def to_surfaces(pa, v, u_out):
         u_out[i] = clip_float(pa[o] * v0 + pa[o + 1] * v1 + pa[o + 2] * v2, pa[PA_LO + i], pa[PA_HI + i])
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, _nrt=False)
 def alloc_reset(sa):
     """``Allocator.reset``: no surface failed, no frozen command."""
     sa[:] = 0.0
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, _nrt=False)
 def declare_failed(sa, j, has_position, position_rad, has_command, command_rad):
     """``Allocator.declare_failed`` on surface index ``j``: drop it from the allocation, accounted at
     ``position_rad`` (``has_position``) or its measured position; its command frozen at
@@ -607,7 +618,7 @@ def declare_failed(sa, j, has_position, position_rad, has_command, command_rad):
         sa[SA_HCMD + j] = command_rad
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, _nrt=False)
 def reconfigured(sa):
     """True once any surface is declared failed (``Allocator.reconfigured``)."""
     for j in range(N_SURF):
@@ -616,19 +627,19 @@ def reconfigured(sa):
     return False
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, _nrt=False)
 def _frozen(sa, u):
     for j in range(N_SURF):
         if sa[SA_HOLD + j] != 0.0:
             u[j] = sa[SA_HCMD + j]
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, _nrt=False)
 def _held_position(sa, j, surf_pos_rad):
     return sa[SA_FPOS + j] if sa[SA_HASPOS + j] != 0.0 else surf_pos_rad[j]
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, _nrt=True)
 def _solve3(a, y, x):
     """Solve a 3×3 system by Gaussian elimination with partial pivoting (LAPACK getrf/getrs order).
 
@@ -665,7 +676,7 @@ def _solve3(a, y, x):
     return True
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, _nrt=True)
 def reganged(pa, sa, b, nu, surf_pos_rad, off, u_out, ch_out):
     r"""The seed's ganged inversion (4.23) on the surfaces left (``Allocator._reganged``).
 
@@ -727,7 +738,7 @@ def reganged(pa, sa, b, nu, surf_pos_rad, off, u_out, ch_out):
     return True
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, _nrt=False)
 def allocate(pa, sa, b, nu, surf_pos_rad, off, u_out, ch_out):
     r"""Surface commands for the virtual control ``nu`` (``Allocator.allocate``).
 
@@ -757,6 +768,12 @@ def allocate(pa, sa, b, nu, surf_pos_rad, off, u_out, ch_out):
             ch_out[j] = ch_out[j] + off[j]
         to_surfaces(pa, ch_out, u_out)
         return
+    _allocate_reconfigured(pa, sa, b, nu, surf_pos_rad, off, u_out, ch_out)
+
+
+@numba.njit(cache=True, _nrt=True)
+def _allocate_reconfigured(pa, sa, b, nu, surf_pos_rad, off, u_out, ch_out):
+    """:func:`allocate` once a surface is declared failed (allocates its temporaries)."""
     if reganged(pa, sa, b, nu, surf_pos_rad, off, u_out, ch_out):
         _frozen(sa, u_out)
         return

@@ -16,6 +16,13 @@ Building blocks (for the composed active-FTC kernel, which calls them in the ord
 
 Arrays (float64). ``meas``, ``cmd``, ``out``: :mod:`aftc_flight.fast.layout`.
 
+Speed: every kernel here allocates nothing and is compiled with ``_nrt=False`` (no reference
+counting). Measured on this 2-core VM: a numba function holding array arguments across a call
+that LLVM does not inline (or that allocates, even in a branch never taken) keeps an atomic
+incref/decref pair per array, ~100-150 ns per call for five arrays; without NRT the same call costs
+< 1 ns. The saturated and reconfigured allocation paths allocate and are ordinary (NRT) functions
+called from these.
+
 Parameters ``P`` (``N_P``), from :func:`pack_ndi`:
 
 ================  =====  ==============================================================
@@ -43,9 +50,10 @@ Parameters ``P`` (``N_P``), from :func:`pack_ndi`:
 ``S_XI``          2      outer integrators ∫e of β, α, μ (rad·s, 3)
 ``S_ALLOC``       5      allocator state, ``N_SALLOC`` = 30 entries (failed set, held positions,
                          frozen commands; :mod:`.alloc_kernel`)
+``S_WORK``        35     scratch of :func:`ndi_step` (``N_WORK`` = 42; not state, overwritten)
 ================  =====  ==============================================================
 
-``N_S`` = 35. Slices ``P[P_ALLOC:P_ALLOC_END]`` and ``S[S_ALLOC:S_ALLOC_END]`` are the allocator's
+``N_S`` = 77. Slices ``P[P_ALLOC:P_ALLOC_END]`` and ``S[S_ALLOC:S_ALLOC_END]`` are the allocator's
 ``pa`` and ``sa``.
 
 Actuator model arrays (:func:`pack_actuator`), n surfaces: ``PACT`` = [b0, b1, a1 (Tustin lag),
@@ -103,7 +111,11 @@ S_THR_TRIM = 1
 S_XI = 2
 S_ALLOC = 5
 S_ALLOC_END = S_ALLOC + N_SALLOC
-N_S = S_ALLOC_END
+S_WORK = S_ALLOC_END
+# scratch of ndi_step (views into S; not state: overwritten every step)
+_W_WC, _W_F, _W_WD, _W_NU, _W_U, _W_CH, _W_OFF, _W_B = 0, 3, 6, 9, 12, 18, 21, 24
+N_WORK = _W_B + 3 * N_SURF
+N_S = S_WORK + N_WORK
 
 # actuator arrays
 A_B0, A_B1, A_A1, A_MAXSTEP, A_HASRATE, A_FRAMES, A_N, A_LO = 0, 1, 2, 3, 4, 5, 6, 7
@@ -216,19 +228,19 @@ def pack_command(cmd: FlightCommand, out: np.ndarray | None = None) -> np.ndarra
 
 
 # ------------------------------------------------------------------ control laws
-@numba.njit(cache=True)
+@numba.njit(cache=True, _nrt=False)
 def _pymin(a, b):
     """Python's builtin ``min(a, b)`` (``a`` unless ``b < a``; NaN handling included)."""
     return b if b < a else a
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, _nrt=False)
 def _pymax(a, b):
     """Python's builtin ``max(a, b)``."""
     return b if b > a else a
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, _nrt=False)
 def _g_out_inv3(alpha_rad, beta_rad, v0, v1, v2):
     """:func:`apply_g_out_inverse` on scalars, returning a tuple."""
     sa = math.sin(alpha_rad)
@@ -238,7 +250,7 @@ def _g_out_inv3(alpha_rad, beta_rad, v0, v1, v2):
     return sa * v0 + ca * cb * v2, v1 + sb * v2, -ca * v0 + sa * cb * v2
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, _nrt=False)
 def apply_g_out_inverse(alpha_rad, beta_rad, v, out):
     r""":math:`g_{out}^{-1} v` (``laws.apply_g_out_inverse``), the closed-form inverse of (4.25)'s g_out.
 
@@ -251,7 +263,7 @@ def apply_g_out_inverse(alpha_rad, beta_rad, v, out):
     out[2] = x2
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, _nrt=False)
 def rate_command(p, s, meas, cmd, wc_out):
     r"""Outer loop, seed eqs. (4.26)–(4.27) (``NDIController.rate_command``); updates ``s[S_XI:]``.
 
@@ -287,7 +299,7 @@ def rate_command(p, s, meas, cmd, wc_out):
     wc_out[2] = clip_float(w2, -p[P_WMAX + 2], p[P_WMAX + 2])
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, _nrt=False)
 def accel_demand(p, meas, wc, cmd, use_cmd, wd_out):
     r"""Inner-loop desired angular acceleration, seed eq. (4.24), plus the command feed-forward
     (``NDIController.accel_demand``; ``use_cmd`` False = its ``cmd=None``).
@@ -304,14 +316,14 @@ def accel_demand(p, meas, wc, cmd, use_cmd, wd_out):
         wd_out[2] = wd_out[2] + ff2
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, _nrt=False)
 def inner_virtual(wd, f_in, nu_out):
     r"""Inner-loop NDI virtual control :math:`\nu = \dot\omega_d - f` of seed eq. (4.23) (``laws.inner_ndi_virtual``)."""
     for i in range(3):
         nu_out[i] = wd[i] - f_in[i]
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, _nrt=False)
 def throttle(p, s, meas, cmd):
     r"""Airspeed hold by throttle (``NDIController.throttle`` / ``laws.airspeed_throttle``); updates
     ``s[S_VT_INTEG]``.
@@ -327,7 +339,7 @@ def throttle(p, s, meas, cmd):
     return _pymin(1.0, _pymax(0.0, thr))
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, _nrt=False)
 def ndi_reset(p, s, trim_throttle):
     """``NDIController.reset``: integrators 0, allocator reset, throttle trim set."""
     s[S_VT_INTEG] = 0.0
@@ -337,12 +349,7 @@ def ndi_reset(p, s, trim_throttle):
     alloc_reset(s[S_ALLOC:S_ALLOC_END])
 
 
-# scratch layout of ndi_step (one allocation per call; the pieces are views)
-_W_WC, _W_F, _W_WD, _W_NU, _W_U, _W_CH, _W_OFF, _W_B = 0, 3, 6, 9, 12, 18, 21, 24
-_N_W = _W_B + 3 * N_SURF
-
-
-@numba.njit(cache=True)
+@numba.njit(cache=True, _nrt=False)
 def ndi_step(p, s, meas, cmd, out):
     r"""One step of the two-loop NDI, seed eqs. (4.23)–(4.27) (``NDIController.step``).
 
@@ -350,7 +357,7 @@ def ndi_step(p, s, meas, cmd, out):
     rate commands of (4.26)–(4.27). Writes ``out[O_SURF:O_SURF+6]``, ``out[O_THROTTLE]``,
     ``out[O_WCMD:O_WCMD+3]`` (rad/s); other entries of ``out`` are not touched.
     """
-    w = np.zeros(_N_W)
+    w = s[S_WORK:S_WORK + N_WORK]
     wc = w[_W_WC:_W_WC + 3]
     f_in = w[_W_F:_W_F + 3]
     wd = w[_W_WD:_W_WD + 3]
@@ -358,6 +365,9 @@ def ndi_step(p, s, meas, cmd, out):
     u = w[_W_U:_W_U + N_SURF]
     ch = w[_W_CH:_W_CH + 3]
     off = w[_W_OFF:_W_OFF + 3]
+    off[0] = 0.0
+    off[1] = 0.0
+    off[2] = 0.0
     b = w[_W_B:_W_B + 3 * N_SURF].reshape((3, N_SURF))
     rate_command(p, s, meas, cmd, wc)
     onboard_inner(p, meas, f_in, b)
@@ -373,7 +383,7 @@ def ndi_step(p, s, meas, cmd, out):
 
 
 # ------------------------------------------------------------------ actuator model (4.30)
-@numba.njit(cache=True)
+@numba.njit(cache=True, _nrt=False)
 def actuator_step(pa, sa, u_cmd, out):
     r"""Onboard actuator model, seed eq. (4.30): :math:`e^{-T_d s}/(1+\tau s)`, rate-limited, clipped
     (``filters.ActuatorModel.step``: lag → rate limit → delay → clip). Advances ``sa``; writes the
@@ -389,8 +399,9 @@ def actuator_step(pa, sa, u_cmd, out):
     oz = SA_Z
     op = SA_Z + n
     ob = SA_Z + 2 * n
-    y = np.empty(n)
-    for i in range(n):
+    k = int(sa[SA_I])
+    row = ob + k * n
+    for i in range(n):  # per surface: lag, rate limit, delay line, clip (elementwise: same numbers)
         xi = u_cmd[i]
         yi = b0 * xi + sa[oz + i]
         sa[oz + i] = b1 * xi - a1 * yi
@@ -399,17 +410,13 @@ def actuator_step(pa, sa, u_cmd, out):
             hi = sa[op + i] + ms
             yi = clip_float(yi, lo, hi)
             sa[op + i] = yi
-        y[i] = yi
-    if frames > 0:
-        k = int(sa[SA_I])
-        row = ob + k * n
-        for i in range(n):
+        if frames > 0:
             d = sa[row + i]
-            sa[row + i] = y[i]
-            y[i] = d
+            sa[row + i] = yi
+            yi = d
+        out[i] = clip_float(yi, pa[A_LO + i], pa[A_LO + n + i])
+    if frames > 0:
         sa[SA_I] = (k + 1) % frames
-    for i in range(n):
-        out[i] = clip_float(y[i], pa[A_LO + i], pa[A_LO + n + i])
 
 
 # ------------------------------------------------------------------ Python drop-in
