@@ -244,8 +244,7 @@ class FaultInjector:
                         and it.end_s > t_s:
                     it.end_s = t_s  # apply() reports the fault_end
             if self.links is not None and (f.channel is None or f.channel in _ACTUATOR_CHANNELS):
-                for ch in dict.fromkeys(self.links.clear_runtime(k, f.channel)):
-                    evs.append(Event(t_s, "fault_end", f"runtime link fault on {ch} cleared", ch))
+                self.links.clear_runtime(k, f.channel)  # apply() reports the fault_end
             if sensors is not None and (f.channel is None or f.channel not in _ACTUATOR_CHANNELS):
                 for ch in dict.fromkeys(sensors.clear_runtime(f.channel, k)):
                     evs.append(Event(t_s, "fault_end", f"runtime fault on sensor {ch} cleared", ch))

@@ -253,7 +253,8 @@ def test_runtime_link_injections_fly_and_clear():
     assert np.array_equal(q[k1 + 1:], tq[k1 + 1:])
     kinds = [(e.kind, e.channel) for e in r.events]
     assert ("fault_onset", "rudder") in kinds and ("fault_onset", "q") in kinds
-    assert ("fault_end", "rudder") in kinds and ("fault_end", "q") in kinds
+    assert kinds.count(("fault_end", "rudder")) == 1 and kinds.count(("fault_end", "q")) == 1
+    assert kinds.count(("fault_onset", "rudder")) == 1 and kinds.count(("fault_onset", "q")) == 1
     assert any(e.kind == "status" and "shorter than half a step" in e.text for e in r.events)
 
 
