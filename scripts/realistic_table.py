@@ -83,6 +83,11 @@ def main(argv: list[str] | None = None) -> int:
     except Exception as e:  # the loader's one-line file:line error
         print(f"error: {str(e).splitlines()[0]}", file=sys.stderr)
         return 2
+    other = [p for p in paths if scs[p].plant != "yf22"]
+    if other:
+        print(f"error: {other[0]}: plant {scs[other[0]].plant!r}; this table flies yf22 scenarios only",
+              file=sys.stderr)
+        return 2
     jobs = [(p, c, False) for p in paths for c in CONTROLLERS]
     if not a.no_paired:
         jobs += [(p, c, True) for p in paths if scs[p].faults for c in CONTROLLERS]
@@ -115,7 +120,7 @@ def main(argv: list[str] | None = None) -> int:
               f"{', '.join(af.get('failed', [])) or '-'}" + ("" if af["status"] == "ok" else f" [{af['status']}]"))
         if v["indi"] < v["active-ftc"]:
             notes.append(f"{Path(p).stem}: INDI beats active FTC on {axis[:-4]} "
-                         f"({v['indi']:.2f} < {v['active-ftc']:.2f} deg)")
+                         f"({v['indi']:.3f} < {v['active-ftc']:.3f} deg)")
     print("* = lost control (RMSE up to the loss). Plain RMSE (4.31) in deg on the faulted axis "
           "(fault-free: worst axis); issue-4 target act/ndi <= 0.5.")
     for n in notes:
@@ -128,6 +133,7 @@ def main(argv: list[str] | None = None) -> int:
     print(f"{'scenario':30s} {'axis':5s} " + " ".join(f"{SHORT[c]:>7s}" for c in CONTROLLERS)
           + f" {'act/ndi':>7s}   floor " + " ".join(f"{SHORT[c]:>6s}" for c in CONTROLLERS)
           + "   lower bound act/ndi")
+    notes = []
     for p in paths:
         sc = scs[p]
         if not sc.faults:
@@ -149,8 +155,13 @@ def main(argv: list[str] | None = None) -> int:
               + f" {_ratio(pair['active-ftc'], pair['ndi']):7.2f}         "
               + " ".join(f"{floor[c]:6.3f}" for c in CONTROLLERS)
               + f"   {_ratio(floor['active-ftc'], plain_ndi):7.2f}")
+        if pair["indi"] < pair["active-ftc"]:
+            notes.append(f"{Path(p).stem}: INDI's fault-attributable deviation is smaller on {axis[:-4]} "
+                         f"({pair['indi']:.3f} < {pair['active-ftc']:.3f} deg)")
     print("paired = the same controller's faulted minus fault-free trajectory (true signal); runs that lost "
           "control are compared up to the loss. floor = plain RMSE of the fault-free twin.")
+    for n in notes:
+        print("note: " + n)
     return 0
 
 
