@@ -246,20 +246,20 @@ class SensorModel:
         if links is not None:  # the measurement link to the controller (after the sensor faults)
             t = truth.t_s if t_s is None else t_s
             k = int(round(t / self.dt_s))
-            if not self.faults:
-                omega = omega.copy()
-                xout = xout.copy()
-                clean = {"p": omega[0], "q": omega[1], "r": omega[2], "beta": xout[0], "alpha": xout[1]}
+            ol, xl = omega.tolist(), xout.tolist()  # plain floats: the same doubles, cheaper arithmetic
+            c5 = ([float(clean[ch]) for ch in ("p", "q", "r", "beta", "alpha")] if self.faults
+                  else [ol[0], ol[1], ol[2], xl[0], xl[1]])
             tx = links.transmit_value
             for c in links.linked:  # FAULT_CHANNELS order: p q r alpha beta | phi theta psi vt
                 if c < 3:
-                    omega[c] = tx(k, c, float(omega[c]))
+                    ol[c] = tx(k, c, ol[c])
                 elif c == 3:
-                    xout[1] = tx(k, 3, float(xout[1]))
+                    xl[1] = tx(k, 3, xl[1])
                 elif c == 4:
-                    xout[0] = tx(k, 4, float(xout[0]))
-            for ch, v in clean.items():
-                err[ch] = float((omega[_OMEGA[ch]] if ch in _OMEGA else xout[_XOUT[ch]]) - v)
+                    xl[0] = tx(k, 4, xl[0])
+            omega, xout = np.array(ol), np.array(xl)
+            err["p"], err["q"], err["r"] = ol[0] - c5[0], ol[1] - c5[1], ol[2] - c5[2]
+            err["beta"], err["alpha"] = xl[0] - c5[3], xl[1] - c5[4]
         if self._lp is None:
             wdot = np.asarray(truth.omega_dot_radps2, dtype=float)
         else:
