@@ -339,3 +339,20 @@ def test_overlapping_command_links_act_in_list_order_per_surface():
     rx = _delayed(cmd, [4, 5], k0, n)
     rx[k1:, 4] = rx[k1 - 1, 4]  # the left rudder then holds the last delayed command it received
     assert np.max(np.abs(_model_positions(rx, pos[0], LIM) - pos)) < 1e-9
+
+
+@pytest.mark.jsbsim
+def test_shipped_rudder_command_delay_is_detected_by_the_active_ftc_nnas():
+    """The NNAS sees the residual of a surface that no longer follows its onboard actuator model: the
+    0.2 s rudder command delay raises the rudder alarm (the compensation of it is not stabilising:
+    see the scenario's comment)."""
+    from aftc_flight.flight import runner
+    from aftc_flight.scenario import load_scenario
+
+    sc = load_scenario(str(ROOT / "scenarios/realistic/rudder_command_delay.yaml"))
+    r = runner.run(sc.model_copy(update={"duration_s": 12.0}), "active-ftc")
+    det = r.metrics["detection"]["rudder"]
+    assert det["delay_s"] is not None and 0.0 <= det["delay_s"] <= 0.5, det
+    t = r.time_s
+    assert np.all(r.signals["fault_true_rudder_deg"][t < 10.0] == 0.0)
+    assert np.all(r.signals["alarm_rudder"][t < 10.0] == 0.0) and r.signals["alarm_rudder"][t > 11.0].max() == 1.0
