@@ -2,7 +2,7 @@
 extends: ../base/yf22_realistic.yaml
 # Measured (seed 7, aftc-flight compare): beta/alpha/mu RMSE deg ndi 16.3/1.13/7.95, adaptive-ftc diverged
 # at 21.9 s, indi 14.8/2.99/7.50, active-ftc 18.2/1.67/7.07: no controller copes with 0.2 s; the yaw loop
-# goes into a rate-limited rudder limit cycle. Sweep (beta RMSE after 10 s): ndi copes up to 0.1 s (0.89)
+# goes into a rate-limited rudder limit cycle (rudders hit their 30 deg stops, beta error peaks 32-45 deg). Sweep (beta RMSE after 10 s): ndi copes up to 0.1 s (0.89)
 # and breaks at 0.15 s (12.1); indi, adaptive-ftc and active-ftc break already at 0.05 s (4.9, 3.1, 5.9;
 # 0.74-0.81 at 0.025 s). The active FTC's NNAS detects the delay (rudder alarm 0.17 s after the deflection
 # error appears; 0.58 s at 0.05 s delay) and its compensation of the apparent rudder fault is what
