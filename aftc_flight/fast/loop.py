@@ -56,7 +56,7 @@ def covers(scenario, controller: str, sinks: Sequence = (), *, python_controller
     does (to rounding), else the reason as one line.
 
     Refused: other plants, link faults and unsupported modes (the reference returns an error result),
-    sensor faults (the sensor-fault modes are not compiled), sinks that poll run-time injections, a
+    sinks that poll run-time injections (poll_injections), a
     controller without a compiled kernel (unless ``python_controller``), and a step-record layout that
     differs from the kernels' (``runner.signal_names()`` changed).
     """
@@ -77,8 +77,6 @@ def covers(scenario, controller: str, sinks: Sequence = (), *, python_controller
         return "link faults (delay, dropout)"
     if unsupported_faults(scenario.faults):
         return "unsupported fault modes"
-    if any(getattr(f, "kind", None) == "sensor" for f in scenario.faults):
-        return "sensor faults (not compiled)"
     if any(hasattr(s, "poll_injections") for s in sinks):
         return "run-time injection sinks (poll_injections)"
     if tuple(runner.signal_names()) != K.REC_NAMES:
@@ -221,8 +219,8 @@ def run(scenario, controller: str, *, seed: int | None = None, sinks: Sequence =
         injector = FaultInjector(scenario.faults, io, dt, n_steps, seed, data, rate)
     except (ValueError, RuntimeError) as e:
         return fail(str(e).splitlines()[0])
-    if sensors.faults or sensors.links is not None or getattr(injector, "links", None) is not None:
-        return fail("compiled loop: sensor or link faults reached the set-up (covers() should refuse them)")
+    if sensors.links is not None or getattr(injector, "links", None) is not None:
+        return fail("compiled loop: link faults reached the set-up (covers() should refuse them)")
 
     truth0 = io.truth()
     sensors.reset(truth0)
@@ -250,11 +248,13 @@ def run(scenario, controller: str, *, seed: int | None = None, sinks: Sequence =
     sp, ss, n_draw = SK.pack_sensor_params(sensors)
     noise = rng.standard_normal((n_steps + 1, n_draw)) if n_draw else np.zeros((n_steps + 1, 0))
     ip, ist, fi, fv = _pack_injector(injector, (u_min, u_max), dt)
+    sfi, sfd = SK.pack_sensor_faults(sensors, injector.t)  # after the first measurement
+    fdat = np.ascontiguousarray(np.vstack([fv, sfd])) if (fv.size or sfd.size) else np.zeros((0, n_steps + 1))
     parts = {"raw": np.zeros(SK.N_RAW), "pc": SK.pack_plant_constants(io.plant._origin),
              "tr": SK.truth_from_python(truth0, io._last), "sp": sp, "ss": ss, "meas": np.zeros(L.N_MEAS),
              "cmd": np.zeros(L.N_CMD), "out": np.zeros(L.N_OUT), "ip": ip, "ist": ist,
              "wr": np.zeros(K.N_WR), "evb": np.zeros(1 + 2 * len(injector.items)), "fi": fi,
-             "dt": np.array([dt]), "scr": np.zeros(K.N_SCR)}
+             "dt": np.array([dt]), "scr": np.zeros(K.N_SCR), "sfi": sfi, "serr": np.zeros(9)}
     ftc_events = None
     if kind == 1:
         from .ndi_kernel import pack_ndi
@@ -314,12 +314,12 @@ def run(scenario, controller: str, *, seed: int | None = None, sinks: Sequence =
         # -- one numba call: truth (after the previous frame), checks, sensors, guidance, controller,
         #    faults, record row k --
         if kind:
-            code = step_kernel(k, ok, w, noise, tab, fv, rec)
+            code = step_kernel(k, ok, w, noise, tab, fdat, rec)
         else:
-            code = pre(k, ok, w, noise, tab)
+            code = pre(k, ok, w, noise, tab, fdat)
             if code == 0:
                 o = _python_controller_step(ctrl, meas, plan.at(k), out)
-                code = post(k, w, tab, fv, rec)
+                code = post(k, w, tab, fdat, rec)
                 r = rec[k]
                 d = o.diagnostics
                 for key, j in diag_cols:

@@ -31,6 +31,7 @@ import numba
 import numpy as np
 
 from . import layout as L
+from .sensor_kernel import SFI_COLS
 from .sensor_kernel import (T_AGL, T_ALPHA, T_BETA, T_D, T_E, T_GAMMA, T_LAT, T_LON, T_MU, T_N, T_P,
                             T_Q, T_R, T_SURF, T_T, T_THR, T_ALT, measure, plant_finite, truth_from_raw)
 
@@ -132,7 +133,7 @@ def status_check(tr, ok):
 
 
 @numba.njit(cache=True)
-def pre_step(fresh, ok, raw, pc, tr, sp, ss, z, meas):
+def pre_step(fresh, ok, raw, pc, tr, sp, ss, z, meas, k, sfi, sfd, serr):
     """Truth (when ``fresh``: from ``raw`` after a JSBSim frame, with the status checks) and the
     measurement. Returns 0 or a ``STOP_*`` code (then nothing is measured)."""
     if fresh:
@@ -140,7 +141,7 @@ def pre_step(fresh, ok, raw, pc, tr, sp, ss, z, meas):
         code = status_check(tr, ok)
         if code != 0:
             return code
-    measure(tr, sp, ss, z, meas)
+    measure(tr, sp, ss, z, meas, k, sfi, sfd, serr)
     return 0
 
 
@@ -284,7 +285,7 @@ def inject_step(k, t_s, tr, u, ip, ist, fi, fv, evb, wr, scr):
 
 
 @numba.njit(cache=True)
-def post_step(k, t_s, kind, tr, meas, plan, out, ip, ist, fi, fv, evb, wr, rec, scr):
+def post_step(k, t_s, kind, tr, meas, plan, out, ip, ist, fi, fv, evb, wr, rec, scr, serr):
     """After the controller: output check, faults, JSBSim commands (``wr``) and the record row ``k``.
 
     ``kind``: 0 = the controller ran in Python (its diagnostics are written into ``rec`` by the
@@ -377,8 +378,8 @@ def post_step(k, t_s, kind, tr, meas, plan, out, ip, ist, fi, fv, evb, wr, rec, 
                 r[C_FDI + 4 * c + 1] = 0.0
                 r[C_FDI + 4 * c + 2] = 0.0
                 r[C_FDI + 4 * c + 3] = 0.0
-    for j in range(N_SENSOR_FAULT):
-        r[C_SENSOR_FAULT + j] = 0.0
+    for j in range(N_SENSOR_FAULT):  # FAULT_CHANNELS order; vt in m/s, the others in deg(/s)
+        r[C_SENSOR_FAULT + j] = serr[j] * (1.0 if j == N_SENSOR_FAULT - 1 else R2D)
     return code
 
 
@@ -389,9 +390,9 @@ from .ndi_kernel import ndi_step  # noqa: E402  (after the loop pieces it compos
 #: (offset, length) of each part at ``W[2 i], W[2 i + 1]``; the ``fi`` part is (n_faults × FI_COLS)
 #: row-major; ``C0``..``C5`` are the controller kernel's arrays (NDI: P, S; active FTC: its own).
 WORK_PARTS = ("raw", "pc", "tr", "sp", "ss", "meas", "cmd", "out", "ip", "ist", "wr", "evb", "fi", "dt",
-              "scr", "c0", "c1", "c2", "c3", "c4", "c5")
+              "scr", "sfi", "serr", "c0", "c1", "c2", "c3", "c4", "c5")
 (H_RAW, H_PC, H_TR, H_SP, H_SS, H_MEAS, H_CMD, H_OUT, H_IP, H_IST, H_WR, H_EVB, H_FI, H_DT, H_SCR,
- H_C0, H_C1, H_C2, H_C3, H_C4, H_C5) = range(len(WORK_PARTS))
+ H_SFI, H_SERR, H_C0, H_C1, H_C2, H_C3, H_C4, H_C5) = range(len(WORK_PARTS))
 #: length of the ``scr`` part (scratch of one step; no meaning between steps)
 N_SCR = 7 * NS
 N_HEADER = 2 * len(WORK_PARTS)
@@ -431,6 +432,12 @@ def _fi(w):
 
 
 @numba.njit(cache=True)
+def _sfi(w):
+    f = part(w, H_SFI)
+    return f.reshape((f.shape[0] // SFI_COLS, SFI_COLS))
+
+
+@numba.njit(cache=True)
 def _load_cmd(k, plan, cmd):
     pk = plan[min(k, plan.shape[0] - 1)]
     for i in range(L.N_CMD):
@@ -438,61 +445,63 @@ def _load_cmd(k, plan, cmd):
 
 
 @numba.njit(cache=True)
-def _pre(k, ok, w, noise, plan):
+def _pre(k, ok, w, noise, plan, fdat):
+    n_act = part(w, H_FI).shape[0] // FI_COLS
     code = pre_step(k > 0, ok, part(w, H_RAW), part(w, H_PC), part(w, H_TR), part(w, H_SP), part(w, H_SS),
-                    noise[k], part(w, H_MEAS))
+                    noise[k], part(w, H_MEAS), k, _sfi(w), fdat[n_act:], part(w, H_SERR))
     if code == 0:
         _load_cmd(k, plan, part(w, H_CMD))
     return code
 
 
 @numba.njit(cache=True)
-def _post(k, kind, w, plan, fv, rec):
+def _post(k, kind, w, plan, fdat, rec):
+    fi = _fi(w)
     return post_step(k, k * part(w, H_DT)[0], kind, part(w, H_TR), part(w, H_MEAS), plan, part(w, H_OUT),
-                     part(w, H_IP), part(w, H_IST), _fi(w), fv, part(w, H_EVB), part(w, H_WR), rec,
-                     part(w, H_SCR))
+                     part(w, H_IP), part(w, H_IST), fi, fdat[:fi.shape[0]], part(w, H_EVB), part(w, H_WR),
+                     rec, part(w, H_SCR), part(w, H_SERR))
 
 
 @numba.njit(cache=True)
-def step_python_pre(k, ok, w, noise, plan):
+def step_python_pre(k, ok, w, noise, plan, fdat):
     """First half of a step whose controller runs in Python: truth (from the raw reads after a frame,
     ``k > 0``), status checks, measurement, command. Returns 0 or a ``STOP_*`` code."""
-    return _pre(k, ok, w, noise, plan)
+    return _pre(k, ok, w, noise, plan, fdat)
 
 
 @numba.njit(cache=True)
-def step_python_post(k, w, plan, fv, rec):
+def step_python_post(k, w, plan, fdat, rec):
     """Second half of that step (the caller wrote ``out`` and writes the diagnostics into ``rec``)."""
-    return _post(k, 0, w, plan, fv, rec)
+    return _post(k, 0, w, plan, fdat, rec)
 
 
 @numba.njit(cache=True)
-def step_ndi(k, ok, w, noise, plan, fv, rec):
+def step_ndi(k, ok, w, noise, plan, fdat, rec):
     """One whole frame with the NDI kernel (:func:`~aftc_flight.fast.ndi_kernel.ndi_step`, seed
     eqs. (4.23)–(4.27)) between :func:`pre_step` and :func:`post_step`. Returns the codes."""
-    code = _pre(k, ok, w, noise, plan)
+    code = _pre(k, ok, w, noise, plan, fdat)
     if code != 0:
         return code
     ndi_step(part(w, H_C0), part(w, H_C1), part(w, H_MEAS), part(w, H_CMD), part(w, H_OUT))
-    return _post(k, 1, w, plan, fv, rec)
+    return _post(k, 1, w, plan, fdat, rec)
 
 
 from .ftc_kernel import F_ANY, F_ERROR, active_ftc_step  # noqa: E402
 
 
 @numba.njit(cache=True)
-def step_ftc(k, ok, w, noise, plan, fv, rec):
+def step_ftc(k, ok, w, noise, plan, fdat, rec):
     """One whole frame with the active-FTC kernel (:func:`~aftc_flight.fast.ftc_kernel.active_ftc_step`:
     NDI (4.23)–(4.27), residual (4.20), NNAS (3.3)–(3.26), detection, Algorithm 1, compensation
     (4.29)); workspace parts ``c0..c4`` = ``Pn, Sn, Pf, Sf, flags``. Adds ``CODE_CTRL_EVENTS`` when
     the flags call for Events (or report an error)."""
-    code = _pre(k, ok, w, noise, plan)
+    code = _pre(k, ok, w, noise, plan, fdat)
     if code != 0:
         return code
     flags = part(w, H_C4)
     active_ftc_step(part(w, H_C0), part(w, H_C1), part(w, H_C2), part(w, H_C3), part(w, H_MEAS),
                     part(w, H_CMD), part(w, H_OUT), flags)
-    code = _post(k, 2, w, plan, fv, rec)
+    code = _post(k, 2, w, plan, fdat, rec)
     if flags[F_ANY] != 0.0 or flags[F_ERROR] != 0.0:
         code |= CODE_CTRL_EVENTS
     return code

@@ -249,6 +249,79 @@ def plant_finite(tr):
             and math.isfinite(tr[T_RDOT]) and math.isfinite(tr[T_VT]) and math.isfinite(tr[T_ALT]))
 
 
+#: measured index of each sensor-fault channel (``flight.sensors.FAULT_CHANNELS`` order:
+#: p q r alpha beta phi theta psi vt)
+SF_MEAS_INDEX = (L.M_P, L.M_Q, L.M_R, L.M_ALPHA, L.M_BETA, L.M_PHI, L.M_THETA, L.M_PSI, L.M_VT)
+SENSOR_MODE_CODES = {"bias": 0, "drift": 1, "noise": 2, "stuck": 3, "spike": 4, "scale": 5, "fdi": 6}
+SFI_CH, SFI_MODE, SFI_LATCHED, SFI_ONSET, SFI_PROB = 0, 1, 2, 3, 4
+SFI_COLS = 5
+
+
+def pack_sensor_faults(sensors, t_grid: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``(sfi, sfd)`` of the sensor model's faults (after its first measurement): per fault
+    ``[channel, mode, onset latched, onset value, spike probability]`` and, per fault, two rows of
+    ``sfd``: the shape's values on the step grid and the fault's own pre-drawn random numbers (one
+    per measurement, as ``apply_sensor_mode`` draws them: a standard normal for ``noise``, a uniform
+    for ``spike``, continuing the fault's Generator)."""
+    from ..flight.sensors import FAULT_CHANNELS
+
+    n = t_grid.shape[0]
+    sfi = np.zeros((len(sensors.faults), SFI_COLS))
+    sfd = np.zeros((2 * len(sensors.faults), n))
+    for i, (ch, f) in enumerate(sensors.faults):
+        sfi[i, SFI_CH] = FAULT_CHANNELS.index(ch)
+        sfi[i, SFI_MODE] = SENSOR_MODE_CODES[f.mode]
+        sfi[i, SFI_LATCHED] = 0.0 if f._onset_value is None else 1.0
+        sfi[i, SFI_ONSET] = 0.0 if f._onset_value is None else f._onset_value
+        sfi[i, SFI_PROB] = f.probability
+        if f.mode == "spike" and not 0.0 <= f.probability <= 1.0:
+            raise ValueError(f"spike: probability must be in [0, 1], got {f.probability}")
+        sfd[2 * i] = np.asarray(f.shape.values(t_grid), dtype=float)
+        if f.mode == "noise":
+            sfd[2 * i + 1] = f._rng.standard_normal(n)
+        elif f.mode == "spike":
+            sfd[2 * i + 1] = f._rng.random(n)
+    return sfi, sfd
+
+
+@numba.njit(cache=True)
+def _apply_sensor_faults(k, sfi, sfd, meas, serr, c_lo, c_hi):
+    """``SensorFault.apply`` / ``apply_sensor_mode`` (core.modes) for the faults on channels
+    ``c_lo <= channel < c_hi``, in list order; ``serr`` gets measured − clean per channel."""
+    clean = np.empty(9)
+    for c in range(c_lo, c_hi):
+        clean[c] = meas[SF_MEAS_INDEX[c]]
+    for i in range(sfi.shape[0]):
+        c = int(sfi[i, SFI_CH])
+        if c < c_lo or c >= c_hi:
+            continue
+        j = SF_MEAS_INDEX[c]
+        y = meas[j]
+        s = sfd[2 * i, k]
+        mode = int(sfi[i, SFI_MODE])
+        if s != 0.0 and sfi[i, SFI_LATCHED] == 0.0:
+            sfi[i, SFI_LATCHED] = 1.0
+            sfi[i, SFI_ONSET] = y
+        if s == 0.0:
+            sfi[i, SFI_LATCHED] = 0.0
+            continue  # the measurement is unchanged (noise/spike draws are taken per step anyway)
+        if mode == 0 or mode == 1 or mode == 6:
+            meas[j] = y + s
+        elif mode == 5:
+            meas[j] = (1.0 + s) * y
+        elif mode == 3:
+            meas[j] = sfi[i, SFI_ONSET]
+        elif mode == 2:
+            meas[j] = y + s * sfd[2 * i + 1, k]
+        else:
+            u = sfd[2 * i + 1, k]
+            p = sfi[i, SFI_PROB]
+            if u < p:
+                meas[j] = y + (s if u < 0.5 * p else -s)
+    for c in range(c_lo, c_hi):
+        serr[c] = meas[SF_MEAS_INDEX[c]] - clean[c]
+
+
 @numba.njit(cache=True)
 def _scalar(sp, z, i, truth_value):
     b = sp[SP_SCALAR + 3 * i]
@@ -258,12 +331,15 @@ def _scalar(sp, z, i, truth_value):
 
 
 @numba.njit(cache=True)
-def measure(tr, sp, ss, z, meas):
-    r"""One measurement (``SensorModel.measure`` without sensor faults), written into ``meas``.
+def measure(tr, sp, ss, z, meas, k, sfi, sfd, serr):
+    r"""One measurement (``SensorModel.measure``), written into ``meas``; sensor faults (``sfi``/``sfd``,
+    see :func:`pack_sensor_faults`) at step ``k``, what they added in ``serr`` (FAULT_CHANNELS order).
 
     Rates and wind-axis angles: :math:`y = (y_{true} + b) + \sigma n`; φ, θ, ψ, V_t, h:
-    :math:`y = y_{true} + (b + \sigma n)`. Filtered gyro: Tustin second-order low-pass (DF-II-T),
-    then :math:`\dot\omega_k = (\omega^f_k - \omega^f_{k-1})/\Delta t`.
+    :math:`y = y_{true} + (b + \sigma n)`. Sensor faults act after noise and bias, in list order, on
+    the rates and α, β before the angular-acceleration filter (a gyro fault reaches the filtered
+    derivative) and on φ, θ, ψ, V_t after their noise. Filtered gyro: Tustin second-order low-pass
+    (DF-II-T), then :math:`\dot\omega_k = (\omega^f_k - \omega^f_{k-1})/\Delta t`.
     """
     noisy = sp[SP_NOISY] != 0.0
     for i in range(3):
@@ -274,6 +350,9 @@ def measure(tr, sp, ss, z, meas):
             x = x + sp[SP_XOUT_SIG + i] * z[3 + i]
         meas[L.M_P + i] = w
         meas[L.M_BETA + i] = x
+    n_sf = sfi.shape[0]
+    if n_sf:
+        _apply_sensor_faults(k, sfi, sfd, meas, serr, 0, 5)
     if sp[SP_FILTERED] != 0.0:
         b0, b1, b2 = sp[SP_B], sp[SP_B + 1], sp[SP_B + 2]
         a1, a2 = sp[SP_A], sp[SP_A + 1]
@@ -293,6 +372,8 @@ def measure(tr, sp, ss, z, meas):
     meas[L.M_THETA] = _scalar(sp, z, 1, tr[T_THETA])
     meas[L.M_PSI] = _scalar(sp, z, 2, tr[T_PSI])
     meas[L.M_VT] = _scalar(sp, z, 3, tr[T_VT])
+    if n_sf:
+        _apply_sensor_faults(k, sfi, sfd, meas, serr, 5, 9)
     meas[L.M_ALT] = _scalar(sp, z, 4, tr[T_ALT])
     meas[L.M_GAMMA] = tr[T_GAMMA]
     meas[L.M_QBAR] = tr[T_QBAR]

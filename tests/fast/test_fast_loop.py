@@ -176,6 +176,33 @@ def test_nonfinite_controller_output_diverges_like_the_reference(monkeypatch):
     _assert_same(ref, fast)
 
 
+def test_sensor_faults_of_every_mode_equal_reference():
+    base = _sc("realistic/gyro_p_bias.yaml", 3.0)  # noise, filtered gyro: a gyro fault reaches pdot
+    data = base.model_dump(by_alias=True)
+    step = {"type": "step", "start_s": 1.0}
+    data["faults"] = [
+        {"channel": "p", "mode": "bias", "shape": dict(step, amplitude_dps=2.0)},
+        {"channel": "p", "mode": "scale", "shape": dict(step, start_s=1.5, amplitude=0.3)},
+        {"channel": "q", "mode": "noise", "shape": dict(step, amplitude_dps=1.0)},
+        {"channel": "r", "mode": "spike", "shape": dict(step, amplitude_dps=5.0)},
+        {"channel": "alpha", "mode": "stuck", "shape": dict(step, start_s=2.0, amplitude_deg=1.0)},
+        {"channel": "beta", "mode": "fdi", "shape": {"type": "sine", "start_s": 0.5, "amplitude_deg": 0.5,
+                                                     "frequency_hz": 1.0}},
+        {"channel": "phi", "mode": "drift", "shape": {"type": "ramp", "start_s": 1.0, "duration_s": 1.5,
+                                                      "amplitude_deg": 3.0}},
+        {"channel": "theta", "mode": "stuck", "shape": dict(step, amplitude_deg=1.0)},
+        {"channel": "vt", "mode": "noise", "shape": dict(step, amplitude_mps=0.5)},
+        {"channel": "aileron", "mode": "bias", "shape": dict(step, amplitude_deg=3.0)},
+    ]
+    sc = validate_scenario(data)
+    for controller in ("ndi", "active-ftc"):
+        ref = runner.run(sc, controller, seed=4)
+        fast = loop.run(sc, controller, seed=4, python_controller=_py_ctrl(sc, controller))
+        _assert_same(ref, fast)
+        for c in ("p_dps", "q_dps", "r_dps", "alpha_deg", "beta_deg", "phi_deg", "theta_deg", "vt_mps"):
+            assert np.any(fast.signals[f"sensor_fault_{c}"] != 0.0), c
+
+
 def test_deterministic_and_block_sinks():
     sc = _sc("realistic/aileron_bias_step.yaml", 2.0)
     a = loop.run(sc, "ndi", seed=5)
@@ -221,9 +248,7 @@ def test_covers_reasons():
     data = sc.model_dump(by_alias=True)
     link = dict(data, faults=[{"channel": "aileron", "mode": "delay",
                                "shape": {"type": "step", "start_s": 0.5, "amplitude": 0.05}}])
-    sens = dict(data, faults=[{"channel": "p", "mode": "bias",
-                               "shape": {"type": "step", "start_s": 0.5, "amplitude_dps": 2.0}}])
-    for d, why in ((link, "link faults (delay, dropout)"), (sens, "sensor faults (not compiled)")):
+    for d, why in ((link, "link faults (delay, dropout)"),):
         s2 = validate_scenario(d)
         assert loop.covers(s2, "ndi") == why
         r = loop.run(s2, "ndi")
