@@ -65,6 +65,7 @@ def lfc_run_steps(k0, k1, t_arr, x, x_hat, injected, f_ch, f_vals, bias, has_bia
     oa = np.empty(N)
     ob = np.empty(N)
     oc = np.empty(N)
+    cx = np.empty(N)
     chg = np.empty(nm, dtype=np.int8)
     ons = np.empty(nm)
     for k in range(k0, k1):
@@ -85,12 +86,10 @@ def lfc_run_steps(k0, k1, t_arr, x, x_hat, injected, f_ch, f_vals, bias, has_bia
         if c_identity:
             for i in range(N):
                 res[i] = y[i] - x_hat[i]
-        else:
+        else:  # the Python ``y - C @ x_hat`` (same gemv)
+            np.dot(C, x_hat, cx)
             for i in range(N):
-                acc = 0.0
-                for j in range(N):
-                    acc += C[i, j] * x_hat[j]
-                res[i] = y[i] - acc
+                res[i] = y[i] - cx[i]
         for j in range(nm):
             ok, m_next = nnas_update(nnas_st[j], res[monitored[j]], eta[j], r_floor[j])
             if not ok:

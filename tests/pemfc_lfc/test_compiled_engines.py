@@ -206,6 +206,33 @@ def test_lfc_noise_bias_drift_initial_state_and_progress_agree():
         assert seen_cp == seen_py and len(seen_cp) == 201
 
 
+def test_lfc_kernel_with_a_non_identity_output_matrix():
+    """The kernel's ``C != I`` residual branch (the shipped model has C = I) against the same
+    residual computed the Python way, on one step from a random observer state."""
+    from pemfc_lfc.lfc_kernel import N_ROW, lfc_run_steps
+
+    rng = np.random.default_rng(3)
+    cfg = NNASConfig(m=1, n=1, theta0=(2.0, 0.5, 0.5), Q=TRACKING_Q, r_floor=2e-5)
+    C = np.eye(10) + 0.1 * rng.standard_normal((10, 10))
+    x, x_hat = rng.standard_normal(10) * 0.1, rng.standard_normal(10) * 0.1
+    mon = np.arange(10, dtype=np.int64)
+    outs = []
+    for c_identity, Cm in ((False, C), (True, np.eye(10))):
+        st = np.array(NNASBank([cfg] * 10).snapshot().channels, dtype=float)
+        rows = np.zeros((2, N_ROW))
+        lfc_run_steps(0, 1, np.array([0.0, 0.01]), x.copy(), x_hat.copy(), np.zeros(10), np.zeros(0, np.int64),
+                      np.zeros((0, 2)), np.zeros(10), False, np.zeros((1, 10)), False, Cm, c_identity, mon, st,
+                      np.ones(10), np.full(10, 2e-5), np.zeros(10, np.int64), np.full(10, 0.3), np.full(10, 0.15),
+                      np.full(10, 5, np.int64), np.zeros(10), np.zeros(10, np.int64), np.full(10, np.nan),
+                      np.zeros((2, 10)), True, np.eye(10), np.zeros((10, 4)), np.eye(10), np.zeros((10, 2)),
+                      np.zeros((10, 10)), np.zeros((2, 2)), 1e9, rows, np.zeros((2, 10), np.int8), np.zeros((2, 10)))
+        outs.append(rows[0, 30:40].copy())
+    bank = NNASBank([cfg] * 10)
+    ref = bank.step_estimates((x - C @ x_hat).tolist())
+    assert np.array_equal(outs[0], np.array(ref))
+    assert not np.array_equal(outs[0], outs[1])  # the branch matters
+
+
 def test_lfc_divergence_agrees():
     sc = validate_scenario({"name": "big", "plant": "lfc", "duration_s": 5.0, "seed": 1,
                             "faults": [{"channel": "x3", "mode": "fdi",
