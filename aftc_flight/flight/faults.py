@@ -23,8 +23,8 @@ they act on the *command link* to the surfaces (:meth:`FaultInjector.command`: w
 receive; the controller and the healthy reference model keep the command as sent, so
 ``fault_true_*`` is the deflection error the link causes); on a sensor channel on the *measurement
 link* to the controller (:func:`sensor_links`, handed to the sensor model). :func:`unsupported_faults`
-refuses what would fly silently wrong: a delay that rounds to zero steps (shorter than half a step),
-a negative delay, a dropout probability outside [0, 1] (e.g. a sine shape).
+refuses what would fly silently wrong: a delay that rounds to zero steps wherever it is on (shorter than
+half a step throughout), a negative delay, a dropout probability outside [0, 1] (e.g. a sine shape).
 
 Run-time injections (:class:`aftc_flight.runtime.InjectedFault`) start at the step they arrive, with a
 constant magnitude: actuator modes as above; sensor ``bias``/``fdi`` (offset, SI), ``scale`` (gain
@@ -113,9 +113,9 @@ def link_magnitude_issue(mode: str, values: np.ndarray, dt_s: float) -> str | No
     if mode == "delay":
         if np.any(v < 0):
             return f"delay: the shape goes negative ({float(v.min()):g} s); a delay is >= 0 s"
-        short = (v != 0) & (np.rint(v / dt_s) == 0)
-        if np.any(short):
-            return (f"delay: {float(v[short].max()):g} s is shorter than half a step (dt = {dt_s:g} s) "
+        on = v != 0
+        if np.any(on) and np.all(np.rint(v[on] / dt_s) == 0):  # (a ramp may pass through short delays)
+            return (f"delay: {float(v[on].max()):g} s is shorter than half a step (dt = {dt_s:g} s) "
                     "and would round to no delay")
     elif np.any((v < 0) | (v > 1)):
         return f"dropout: the shape leaves [0, 1] ({float(v.min()):g}..{float(v.max()):g}); it is a probability"

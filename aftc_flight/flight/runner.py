@@ -23,8 +23,8 @@ channel the surfaces receive the delayed / dropped-and-held command (``surf_cmd_
 the controller sent, ``fault_true_*`` is the deflection error the link causes); on a sensor channel the
 controller receives the delayed / held measurement (recorded in the measured signals and
 ``sensor_fault_*``; the truth is unchanged). :func:`check_scenario` (the CLI's pre-flight hook) refuses
-only link shapes that would fly silently wrong (a delay shorter than half a step, a negative delay, a
-dropout probability outside [0, 1]); ``run`` returns an ``error`` result for them.
+only link shapes that would fly silently wrong (a delay shorter than half a step throughout, a negative
+delay, a dropout probability outside [0, 1]); ``run`` returns an ``error`` result for them.
 
 Never raises for a diverged run: NaN/Inf, |α| > 45°, |β| > 45°, or a body rate above 500°/s gives
 status ``diverged``; altitude below 5 m gives ``crashed``; results up to then are kept.

@@ -356,3 +356,19 @@ def test_shipped_rudder_command_delay_is_detected_by_the_active_ftc_nnas():
     t = r.time_s
     assert np.all(r.signals["fault_true_rudder_deg"][t < 10.0] == 0.0)
     assert np.all(r.signals["alarm_rudder"][t < 10.0] == 0.0) and r.signals["alarm_rudder"][t > 11.0].max() == 1.0
+
+
+def test_time_varying_delay_follows_the_shape_and_only_all_short_delays_are_refused():
+    from aftc_flight.flight import runner
+    from aftc_flight.flight.faults import link_magnitude_issue
+
+    v = np.clip((np.arange(600) - 100) * DT / 2.0, 0.0, 0.3) * (np.arange(600) >= 100)  # ramp 0 -> 0.3 s
+    src = delay_source(v, DT)
+    lag = np.arange(600) - src
+    assert lag[-1] == round(0.3 / DT) and np.all(np.diff(src) >= 0) and lag.max() <= round(0.3 / DT)
+    assert link_magnitude_issue("delay", v, DT) is None                      # passes through short delays
+    assert "half a step" in link_magnitude_issue("delay", np.where(v > 0, 0.004, 0.0), DT)
+    assert "probability" in link_magnitude_issue("dropout", np.full(5, 1.5), DT)
+    ramp = _scen([{"channel": "rudder", "mode": "delay",
+                   "shape": {"type": "ramp", "start_s": 1.0, "duration_s": 2.0, "amplitude_s": 0.3}}])
+    assert runner.check_scenario(ramp) == []
