@@ -281,3 +281,35 @@ def test_plan_product_form_reproduces_numpy():
     ad, _ = prefilter_matrices(1.0 / 120.0)
     assert product_form(ad) in (FORM_FMA, FORM_PLAIN)
     assert product_form(np.array([[0.1, 0.2], [0.3, 0.4]])) in (FORM_FMA, FORM_PLAIN)
+
+
+def test_crash_is_the_same_status_at_the_same_step():
+    data = _sc("paper/aileron_triangle.yaml", 3.0).model_dump(by_alias=True)
+    data["initial"] = dict(data["initial"], altitude_m=12.0)
+    data["faults"] = [{"channel": "elevator", "mode": "bias",
+                       "shape": {"type": "step", "start_s": 0.5, "amplitude_deg": 5.0}}]
+    sc = validate_scenario(data)
+    ref = runner.run(sc, "ndi", seed=1)
+    fast = loop.run(sc, "ndi", seed=1)
+    assert ref.status == "crashed" and "reached the ground" in ref.message
+    _assert_same(ref, fast)
+
+
+def test_plug_in_on_a_users_fgfdmexec():
+    import jsbsim
+
+    from aftc_flight.flight.plant import AIRCRAFT_DIR
+
+    fdms = []
+    for _ in range(2):
+        fdm = jsbsim.FGFDMExec(None)
+        fdm.set_debug_level(0)
+        fdm.set_aircraft_path(str(AIRCRAFT_DIR))
+        fdm.set_dt(1 / 120)
+        assert fdm.load_model("wvu_yf22")
+        fdms.append(fdm)
+    sc = _sc("paper/aileron_triangle.yaml", 11.0)
+    ref = runner.run(sc, "ndi", seed=3, fdm=fdms[0])
+    fast = loop.run(sc, "ndi", seed=3, fdm=fdms[1])
+    _assert_same(ref, fast)
+    assert fdms[1]["simulation/sim-time-sec"] == pytest.approx(11.0, abs=0.02)
