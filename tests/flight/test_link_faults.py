@@ -214,7 +214,7 @@ class _Injector:
         self.plan = sorted(plan, key=lambda x: x[0])
 
     def start(self, meta):
-        pass
+        self.meta = meta
 
     def step(self, t_s, values):
         pass
@@ -243,6 +243,7 @@ def test_runtime_link_injections_fly_and_clear():
                      (t1, InjectedFault("aileron", "delay", 0.001))])
     r = runner.run(_scen([], duration=3.0), "ndi", sinks=[inj])
     assert r.status == "ok", r.message
+    assert inj.meta.extra["runtime_link_modes"] == ("delay", "dropout")
     cmd, pos = _arrays(r, "surf_cmd_{}_deg"), _arrays(r, "surf_pos_{}_deg")
     rx = _delayed(cmd, [4, 5], k0, n)
     rx[k1:, 4:] = cmd[k1:, 4:]  # cleared: the newest command at once
