@@ -30,13 +30,17 @@ State ``SA`` (flat float64, ``N_SALLOC``), what ``Allocator.declare_failed`` / `
 ``SA_FPOS``      12     that position (rad, 6)
 ``SA_HOLD``      18     1.0 if its command is frozen (6)
 ``SA_HCMD``      24     the frozen command (rad, 6)
+``SA_WORK``      30     scratch of :func:`reganged` (``N_SAWORK`` = 45; not state, overwritten)
 ===============  =====  =====================================================================
 
-Hot path without reference counting: the functions used on every healthy step (``ganged_virtual``,
-``to_surfaces``, ``allocate`` while nothing is declared failed, the 3×3 helpers, ``declare_failed``,
-``reconfigured``) allocate nothing and are compiled with ``_nrt=False``; the saturated and
-reconfigured paths (``_ganged_redistribute``, ``_allocate_reconfigured`` and the solvers) allocate
-their temporaries and run with numba's runtime as usual.
+``N_SALLOC`` = 75.
+
+Hot path without reference counting: the functions used on every step (``ganged_virtual``,
+``to_surfaces``, ``allocate`` while nothing is declared failed or while the re-ganged inversion
+applies after a declaration, the 3×3 helpers, ``declare_failed``, ``reconfigured``) allocate nothing
+and are compiled with ``_nrt=False``; the saturated paths (``_ganged_redistribute``,
+``_allocate_priority`` and the solvers) allocate their temporaries and run with numba's runtime
+(``_nrt=True`` set explicitly: numba otherwise inherits the caller's flag).
 
 Non-finite matrices: where numpy's SVD would raise ``LinAlgError`` (a NaN effectiveness matrix,
 i.e. a NaN dynamic pressure) these kernels return NaN surface commands instead (the loop reports a
@@ -66,7 +70,10 @@ SA_HASPOS = 6
 SA_FPOS = 12
 SA_HOLD = 18
 SA_HCMD = 24
-N_SALLOC = 30
+SA_WORK = 30      # scratch of reganged (not state)
+_RW_T, _RW_UF, _RW_BT, _RW_RHS, _RW_V, _RW_U = 0, 18, 24, 33, 36, 39
+N_SAWORK = _RW_U + N_SURF
+N_SALLOC = SA_WORK + N_SAWORK
 
 _LIM_TOL = 1e-12   # tolerance on a limit violation, as in allocation.py
 _PINV_RCOND = 1e-9  # rcond of weighted_pinv
@@ -598,7 +605,8 @@ def to_surfaces(pa, v, u_out):
 @numba.njit(cache=True, _nrt=False)
 def alloc_reset(sa):
     """``Allocator.reset``: no surface failed, no frozen command."""
-    sa[:] = 0.0
+    for i in range(sa.shape[0]):
+        sa[i] = 0.0
 
 
 @numba.njit(cache=True, _nrt=False)
@@ -639,13 +647,12 @@ def _held_position(sa, j, surf_pos_rad):
     return sa[SA_FPOS + j] if sa[SA_HASPOS + j] != 0.0 else surf_pos_rad[j]
 
 
-@numba.njit(cache=True, _nrt=True)
-def _solve3(a, y, x):
-    """Solve a 3×3 system by Gaussian elimination with partial pivoting (LAPACK getrf/getrs order).
+@numba.njit(cache=True, _nrt=False)
+def _solve3(m, r, x):
+    """Solve the 3×3 system ``m x = r`` by Gaussian elimination with partial pivoting (the order of
+    LAPACK's getrf/getrs), in place: ``m`` and ``r`` are overwritten.
 
     Returns False on an exactly zero pivot (where ``numpy.linalg.solve`` raises)."""
-    m = a.copy()
-    r = y.copy()
     for c in range(3):
         p = c
         best = abs(m[c, c])
@@ -676,7 +683,7 @@ def _solve3(a, y, x):
     return True
 
 
-@numba.njit(cache=True, _nrt=True)
+@numba.njit(cache=True, _nrt=False)
 def reganged(pa, sa, b, nu, surf_pos_rad, off, u_out, ch_out):
     r"""The seed's ganged inversion (4.23) on the surfaces left (``Allocator._reganged``).
 
@@ -684,10 +691,19 @@ def reganged(pa, sa, b, nu, surf_pos_rad, off, u_out, ch_out):
     surfaces take the whole channel deflection (ganging column rescaled), and
     :math:`v = (B T')^{-1}(\nu - B u_f)`, :math:`u = T'(v + \mathrm{off}) + u_f`. Returns False (→
     :func:`priority_wls`) when a channel has no surface left, the system is singular or a healthy
-    surface would exceed a limit.
+    surface would exceed a limit. Temporaries live in ``sa[SA_WORK:]`` (nothing allocated).
     """
-    t = ganging_of(pa)
-    uf = np.zeros(N_SURF)
+    w = sa[SA_WORK:SA_WORK + N_SAWORK]
+    t = w[_RW_T:_RW_T + 3 * N_SURF].reshape((N_SURF, 3))
+    uf = w[_RW_UF:_RW_UF + N_SURF]
+    bt = w[_RW_BT:_RW_BT + 9].reshape((3, 3))
+    rhs = w[_RW_RHS:_RW_RHS + 3]
+    v = w[_RW_V:_RW_V + 3]
+    u = w[_RW_U:_RW_U + N_SURF]
+    for i in range(N_SURF):
+        for j in range(3):
+            t[i, j] = pa[PA_T + 3 * i + j]
+        uf[i] = 0.0
     for i in range(N_SURF):
         if sa[SA_FAILED + i] != 0.0:
             t[i, 0] = 0.0
@@ -705,27 +721,24 @@ def reganged(pa, sa, b, nu, surf_pos_rad, off, u_out, ch_out):
         sc = full / kept
         for i in range(N_SURF):
             t[i, j] *= sc
-    bt = np.empty((3, 3))
     for i in range(3):
         for j in range(3):
-            s = 0.0
+            acc = 0.0
             for k in range(N_SURF):
-                s += b[i, k] * t[k, j]
-            bt[i, j] = s
-    buf = _matvec(b, uf)
-    rhs = np.empty(3)
+                acc += b[i, k] * t[k, j]
+            bt[i, j] = acc
     for i in range(3):
-        rhs[i] = nu[i] - buf[i]
-    v = np.empty(3)
+        acc = 0.0
+        for k in range(N_SURF):
+            acc += b[i, k] * uf[k]
+        rhs[i] = nu[i] - acc
     if not _solve3(bt, rhs, v):
         return False
-    vo = np.empty(3)
-    for j in range(3):
-        vo[j] = v[j] + off[j]
-    tv = _matvec(t, vo)
-    u = np.empty(N_SURF)
+    v0 = v[0] + off[0]
+    v1 = v[1] + off[1]
+    v2 = v[2] + off[2]
     for i in range(N_SURF):
-        u[i] = tv[i] + uf[i]
+        u[i] = (t[i, 0] * v0 + t[i, 1] * v1 + t[i, 2] * v2) + uf[i]
     for i in range(N_SURF):
         if sa[SA_FAILED + i] == 0.0:
             # as np.any(u > hi + tol) or np.any(u < lo - tol): a NaN does not count as a violation
@@ -733,8 +746,9 @@ def reganged(pa, sa, b, nu, surf_pos_rad, off, u_out, ch_out):
                 return False
     for i in range(N_SURF):
         u_out[i] = u[i]
-    for j in range(3):
-        ch_out[j] = vo[j]
+    ch_out[0] = v0
+    ch_out[1] = v1
+    ch_out[2] = v2
     return True
 
 
@@ -768,15 +782,16 @@ def allocate(pa, sa, b, nu, surf_pos_rad, off, u_out, ch_out):
             ch_out[j] = ch_out[j] + off[j]
         to_surfaces(pa, ch_out, u_out)
         return
-    _allocate_reconfigured(pa, sa, b, nu, surf_pos_rad, off, u_out, ch_out)
-
-
-@numba.njit(cache=True, _nrt=True)
-def _allocate_reconfigured(pa, sa, b, nu, surf_pos_rad, off, u_out, ch_out):
-    """:func:`allocate` once a surface is declared failed (allocates its temporaries)."""
     if reganged(pa, sa, b, nu, surf_pos_rad, off, u_out, ch_out):
         _frozen(sa, u_out)
         return
+    _allocate_priority(pa, sa, b, nu, surf_pos_rad, off, u_out, ch_out)
+
+
+@numba.njit(cache=True, _nrt=True)
+def _allocate_priority(pa, sa, b, nu, surf_pos_rad, off, u_out, ch_out):
+    """:func:`allocate` when the re-ganged inversion does not apply: :func:`priority_wls` with the
+    failed surfaces as offsets (allocates its temporaries)."""
     n = N_SURF
     w_inv = np.empty(n)
     pref = np.zeros(n)

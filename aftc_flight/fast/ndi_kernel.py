@@ -48,12 +48,12 @@ Parameters ``P`` (``N_P``), from :func:`pack_ndi`:
 ``S_VT_INTEG``    0      airspeed integrator (m/s·s)
 ``S_THR_TRIM``    1      throttle trim (0..1)
 ``S_XI``          2      outer integrators ∫e of β, α, μ (rad·s, 3)
-``S_ALLOC``       5      allocator state, ``N_SALLOC`` = 30 entries (failed set, held positions,
-                         frozen commands; :mod:`.alloc_kernel`)
-``S_WORK``        35     scratch of :func:`ndi_step` (``N_WORK`` = 42; not state, overwritten)
+``S_ALLOC``       5      allocator state, ``N_SALLOC`` = 75 entries (failed set, held positions,
+                         frozen commands, and the allocator's scratch; :mod:`.alloc_kernel`)
+``S_WORK``        80     scratch of :func:`ndi_step` (``N_WORK`` = 42; not state, overwritten)
 ================  =====  ==============================================================
 
-``N_S`` = 77. Slices ``P[P_ALLOC:P_ALLOC_END]`` and ``S[S_ALLOC:S_ALLOC_END]`` are the allocator's
+``N_S`` = 122. Slices ``P[P_ALLOC:P_ALLOC_END]`` and ``S[S_ALLOC:S_ALLOC_END]`` are the allocator's
 ``pa`` and ``sa``.
 
 Actuator model arrays (:func:`pack_actuator`), n surfaces: ``PACT`` = [b0, b1, a1 (Tustin lag),
