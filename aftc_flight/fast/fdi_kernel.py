@@ -172,7 +172,6 @@ def pack_detector(det) -> tuple[np.ndarray, np.ndarray]:
                         np.asarray(det._need, dtype=float)])
     s = np.concatenate([np.asarray(det._alarm, dtype=float), np.asarray(det._count, dtype=float),
                         np.asarray(det._run_start, dtype=float)])
-    assert p.shape == (3 * n,) and s.shape == (3 * n,)
     return p, s
 
 

@@ -433,6 +433,10 @@ def _analyze(pn, sn, pf, sf, t_s, alarms, meas, flags):
         j = 0
         for k in range(N_SURF):
             mm = abs(meas[M_SURF + k] - sf[SF_U_MODEL + k]) * (1.0 if abs(pf[PF_T + 3 * k + i]) > 0.0 else 0.0)
+            if math.isnan(mm):  # numpy.argmax: the first NaN wins
+                best = mm
+                j = k
+                break
             if mm > best:  # first maximum, as numpy.argmax
                 best = mm
                 j = k
