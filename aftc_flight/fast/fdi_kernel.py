@@ -167,7 +167,6 @@ def nnas_bank_step(P, S, r, est_out):
 # -------------------------------------------------------------------------------- detector
 def pack_detector(det) -> tuple[np.ndarray, np.ndarray]:
     """``(P, S)`` of a core :class:`~aftc_flight.core.Detector` (its current alarm/count state)."""
-    n = det.n_channels
     p = np.concatenate([np.asarray(det._th, dtype=float), np.asarray(det._cl, dtype=float),
                         np.asarray(det._need, dtype=float)])
     s = np.concatenate([np.asarray(det._alarm, dtype=float), np.asarray(det._count, dtype=float),
