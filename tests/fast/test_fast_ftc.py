@@ -332,29 +332,50 @@ def test_nnas_raise_mode_error_through_the_kernel(recorded):
 
 
 @pytest.mark.jsbsim
-@pytest.mark.parametrize("variant", [
-    {"compensate": "isolated", "actuator_lead": False},
-    {"surface_monitor": False, "gain_window_s": 0.0},
-    {"reallocation": False},
+@pytest.mark.parametrize("case, variant, expect", [
+    ("right_aileron_stuck", {"compensate": "isolated", "actuator_lead": False}, "declared failed"),
+    ("right_aileron_stuck", {"surface_monitor": False, "gain_window_s": 0.0}, "fault alarm on aileron"),
+    ("right_aileron_stuck", {"reallocation": False}, "fault alarm on aileron"),
+    # Algorithm 1 made eager (tolerance 1e-4 rad, 0.05 s; with the shipped settings its tolerance of
+    # 2 x threshold is never held by the remaining fault in these windows, the position monitor
+    # declares): declaration with reallocation before the position monitor's ...
+    ("right_aileron_stuck", {"analyzer_tol_rad": 1e-4}, "compensation did not cancel it"),
+    # ... and, with a huge mismatch, none: compensation switched off, no reallocation
+    ("right_aileron_stuck", {"analyzer_tol_rad": 1e-4, "surface_mismatch_rad": 1.0},
+     "no surface departs from its command"),
+    ("rudder_loe", {"analyzer_tol_rad": 1e-4, "thresholds_deg": 0.3}, "no surface departs from its command"),
+    # thresholds 0.3 deg: alarms raised and cleared many times in turbulence
+    ("rudder_loe", {"thresholds_deg": 0.3}, "alarm cleared on aileron"),
 ])
-def test_non_default_settings_replay(recorded, variant):
-    """Switches of FDISettings / the constructor the shipped scenarios do not use, on the stuck case."""
+def test_non_default_settings_replay(recorded, case, variant, expect):
+    """Settings the shipped scenarios do not use (FDISettings switches, constructor arguments), replayed
+    on recorded inputs through both controllers: |du| <= 1e-9 rad, same flags and Events."""
     import dataclasses
 
     from aftc_flight.controllers.active_ftc import ActiveFTCController
     from aftc_flight.controllers.defaults import DEFAULT_FDI
     from aftc_flight.fast.ftc_kernel import CompiledActiveFTC
 
-    make_fresh, steps, _ = recorded["right_aileron_stuck"]
+    make_fresh, steps, _ = recorded[case]
     ref0 = make_fresh()
-    kw = dict(actuator=ref0.actuator, accel_filter=ref0.accel_filter, thresholds_rad=ref0.thresholds_rad,
+    th = ref0.thresholds_rad if "thresholds_deg" not in variant else np.full(3, math.radians(variant["thresholds_deg"]))
+    kw = dict(actuator=ref0.actuator, accel_filter=ref0.accel_filter, thresholds_rad=th,
               reallocation=variant.get("reallocation", True))
-    fdi = dataclasses.replace(DEFAULT_FDI, **{k: v for k, v in variant.items() if k != "reallocation"})
+    fdi = dataclasses.replace(DEFAULT_FDI, **{k: v for k, v in variant.items()
+                                              if k not in ("reallocation", "thresholds_deg", "analyzer_tol_rad")})
     args = (ref0.model, ref0.allocator.config, ref0.dt_s)
     ref = ActiveFTCController(*args, fdi=fdi, **kw)
-    got = CompiledActiveFTC(*args, fdi=fdi, **kw)  # the drop-in's own constructor
     ref.reset(*make_fresh.reset_args)
-    got.reset(*make_fresh.reset_args)
+    if "analyzer_tol_rad" in variant:
+        twin = ActiveFTCController(*args, fdi=fdi, **kw)
+        twin.reset(*make_fresh.reset_args)
+        for c in (ref, twin):
+            c.analyzer = FaultAnalyzer(np.full(3, variant["analyzer_tol_rad"]), 0.05, c.dt_s,
+                                       on_failure=lambda i, t, c=c: c._pending.append(i), names=c.channels)
+        got = CompiledActiveFTC.from_controller(twin)
+    else:
+        got = CompiledActiveFTC(*args, fdi=fdi, **kw)  # the drop-in's own constructor
+        got.reset(*make_fresh.reset_args)
     du = 0.0
     ev_ref, ev_got = [], []
     for m, cmd, _, _ in steps:
@@ -365,4 +386,5 @@ def test_non_default_settings_replay(recorded, variant):
         ev_ref += ref.pop_events()
         ev_got += got.pop_events()
     assert du <= 1e-9
-    assert ev_got == ev_ref and ev_ref
+    assert ev_got == ev_ref
+    assert any(expect in e.text for e in ev_ref)
