@@ -25,6 +25,7 @@ Usage: python benchmarks/bench_telemetry.py [--mode sinks|loop|all] [--duration 
 from __future__ import annotations
 
 import argparse
+import math
 import socket
 import statistics
 import sys
@@ -129,11 +130,15 @@ class NullSink:
 
 def sinks_mode(a) -> None:
     from aftc_flight.telemetry import Pacer
-    from aftc_flight.telemetry.factory import SAVE_FLUSH_S
+    try:
+        from aftc_flight.telemetry.factory import SAVE_FLUSH_S
+    except ImportError:  # an older tree (before/after comparisons): its save default
+        SAVE_FLUSH_S = 2.0
     from aftc_flight.telemetry.mavlink_link import MavlinkSink
     from aftc_flight.telemetry.rerun_sink import RerunSink
 
     meta, t, rows, events, result = yf22_stream(a.duration)
+    flush_s = a.rerun_flush_s or SAVE_FLUSH_S
     names = meta.signal_names
     maps = [dict(zip(names, r)) for r in rows.tolist()]
     block_n = max(1, int(round(a.block_s / meta.dt_s)))
@@ -150,7 +155,7 @@ def sinks_mode(a) -> None:
             k[0] += 1
             out = []
             if kind in ("rerun", "all"):
-                out.append(RerunSink("save", path=Path(tmp) / f"{k[0]}.rrd", flush_every_s=SAVE_FLUSH_S))
+                out.append(RerunSink("save", path=Path(tmp) / f"{k[0]}.rrd", flush_every_s=flush_s))
             if kind in ("mavlink", "all"):
                 out.append(MavlinkSink(url, tlog_path=Path(tmp) / f"{k[0]}.tlog"))
             if kind in ("pacer", "all"):
@@ -177,16 +182,24 @@ def sinks_mode(a) -> None:
                 [s.finish(r) for s in self.s]
 
         forms = ("step", "step_row", "step_block")
-        print(f"sinks: {n} steps ({a.duration:g} s at 120 Hz, {len(names)} signals, Rerun batches of {SAVE_FLUSH_S:g} s), blocks of {block_n} steps "
+        print(f"sinks: {n} steps ({a.duration:g} s at 120 Hz, {len(names)} signals, Rerun batches of {flush_s:g} s), blocks of {block_n} steps "
               f"({block_n * meta.dt_s:g} s), best of {a.repeats}; us per step")
         print(f"{'sink':<18}" + "".join(f"{f + ' main':>16}" for f in forms) + "".join(f"{f + ' cpu':>15}" for f in forms))
-        deliver(Fan(build("all")), "step_block", meta, t, rows, events, result, block_n, maps)  # warm-up
+        deliver(Fan(build("all")), "step_row", meta, t, rows, events, result, block_n, maps)  # warm-up
         base = {f: min(deliver(Fan([NullSink()]), f, meta, t, rows, events, result, block_n, maps)[0]
                        for _ in range(a.repeats)) for f in forms}
         for kind in ("rerun", "mavlink", "pacer", "all"):
             main, cpu = {}, {}
             for f in forms:
                 best_m, best_c = [], []
+                if f == "step_block":  # an older tree without step_block (before/after comparisons)
+                    probe = build(kind)
+                    has = all(callable(getattr(x, "step_block", None)) for x in probe)
+                    for x in probe:
+                        getattr(x, "close", lambda: None)()
+                    if not has:
+                        main[f] = cpu[f] = math.nan
+                        continue
                 for _ in range(a.repeats):
                     th, pc, _w = deliver(Fan(build(kind)), f, meta, t, rows, events, result, block_n, maps)
                     th -= base[f]
@@ -285,20 +298,23 @@ def loop_mode(a) -> None:
     for label, fly, outbound in loops:
         for d in durations:
             off, on, sent, size = [], [], {}, 0
+            cpu = {"off": [], "on": []}
             with tempfile.TemporaryDirectory() as tmp:
-                def timed(sinks):
-                    t0 = time.perf_counter()
+                def timed(sinks, kind=None):
+                    t0, c0 = time.perf_counter(), time.process_time()
                     res = fly(d, sinks)
                     if res.status != "ok":
                         print(f"run ended {res.status}: {res.message}", file=sys.stderr)
+                    if kind:
+                        cpu[kind].append((time.process_time() - c0) / len(res.time_s))
                     return len(res.time_s) / (time.perf_counter() - t0)
 
                 timed([])  # warm-up: imports, JSBSim load, compiled kernels
                 timed(telemetry(tmp, "warm", outbound))
                 for k in range(a.repeats):
-                    off.append(timed([]))
+                    off.append(timed([], "off"))
                     sinks = telemetry(tmp, k, outbound)
-                    on.append(timed(sinks))
+                    on.append(timed(sinks, "on"))
                     sent = sinks[1].stats["sent"]
                     while True:
                         try:
@@ -313,6 +329,9 @@ def loop_mode(a) -> None:
             print(f"  throughput ratio on/off: {m_on / m_off:8.3f}  (medians; target >= 0.7)")
             print(f"  ratio of best runs     : {max(on) / max(off):8.3f}  (least disturbed by other load)")
             print(f"  added cost per step    : {(1 / m_on - 1 / m_off) * 1e6:8.1f} us")
+            c_off, c_on = min(cpu["off"]), min(cpu["on"])
+            print(f"  process CPU per step   : {c_off * 1e6:8.1f} us off, {c_on * 1e6:.1f} us on (all threads, incl. "
+                  f"start/finish; min of runs): CPU ratio {c_off / c_on:.3f} = the throughput ratio on one free core")
             print(f"  MAVLink frames per run : {sum(sent.values())} ({', '.join(f'{k} {v}' for k, v in sorted(sent.items()))})")
             print(f"  .rrd size per run      : {size / 1e6:.2f} MB")
     gcs.close()
@@ -325,6 +344,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--durations", default="20,60", help="simulated seconds per loop-mode run, comma separated")
     ap.add_argument("--repeats", type=int, default=3, help="runs per configuration")
     ap.add_argument("--block-s", type=float, default=0.1, help="block length for step_block (sim s)")
+    ap.add_argument("--rerun-flush-s", type=float, default=None,
+                    help="sinks mode: Rerun batch length (default: the factory's save default)")
     ap.add_argument("--python", action="store_true", help="loop mode: also the Python flight runner")
     ap.add_argument("--synthetic", action="store_true", help="loop mode: SyntheticFlight instead of JSBSim")
     a = ap.parse_args(argv)

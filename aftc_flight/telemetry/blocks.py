@@ -74,6 +74,10 @@ def schedule_picks(t_s: Sequence[float], next_t_s: float, period_s: float,
     -------
     (picks, next_t_s) : tuple of (list of int, float)
     """
+    if isinstance(t_s, np.ndarray) and t_s.shape[0] > 64 and np.isfinite(period_s) and period_s > 0:
+        fast = _periodic_picks(t_s, float(next_t_s), float(period_s), eps_s)
+        if fast is not None:
+            return fast
     tl = t_s.tolist() if isinstance(t_s, np.ndarray) else t_s
     picks: list[int] = []
     k = len(tl)
@@ -87,3 +91,29 @@ def schedule_picks(t_s: Sequence[float], next_t_s: float, period_s: float,
         nxt = max(nxt + period_s, tl[j])
         i = j + 1
     return picks, nxt
+
+
+def _periodic_picks(t_s: np.ndarray, next_t_s: float, period_s: float,
+                    eps_s: float) -> tuple[list[int], float] | None:
+    """:func:`schedule_picks` vectorised for the usual case, or None when it does not apply.
+
+    When no published step is later than its due time plus a period, the rule never re-anchors and
+    the due times are ``next, next + period, next + 2 period, ...`` summed one by one (computed with
+    ``np.add.accumulate``, which adds sequentially, so the floats are the same); the published steps
+    are then the first step at or after each due time (minus ``eps``), provided those are distinct.
+    The result is checked against both conditions; anything else goes to the step-by-step loop.
+    """
+    k = t_s.shape[0]
+    span = float(t_s[-1]) - next_t_s
+    if span < -eps_s:
+        return [], next_t_s
+    m = int(span / period_s) + 2  # due times up to (and one past) the last step
+    due = np.add.accumulate(np.concatenate(([next_t_s], np.full(m, period_s))))
+    idx = np.searchsorted(t_s, due - eps_s, side="left")
+    n_pub = int(np.searchsorted(idx, k, side="left"))  # due times reached within these steps
+    if n_pub == m + 1:
+        return None  # every prepared due time reached (cannot happen with span/period + 2; be safe)
+    picks = idx[:n_pub]
+    if n_pub and (np.any(picks[1:] <= picks[:-1]) or np.any(t_s[picks] > due[1:n_pub + 1])):
+        return None  # two due times on one step, or a late step that re-anchors: the loop decides
+    return picks.tolist(), float(due[n_pub])

@@ -35,7 +35,7 @@ def parse_rerun_option(rerun: str | None) -> tuple[str, str | None]:
 #: second; a saved file is read after the run, so it gets fewer, larger batches (a Rerun send costs
 #: ~25 µs of main thread plus the writer threads' per-chunk work, whatever the batch length).
 LIVE_FLUSH_S = 0.25
-SAVE_FLUSH_S = 5.0
+SAVE_FLUSH_S = 10.0
 
 
 def build_sinks(

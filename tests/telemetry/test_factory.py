@@ -25,14 +25,14 @@ def test_save_alone_runs_as_fast_as_possible(tmp_path):
     assert [type(s) for s in build_sinks("off", "udpin:127.0.0.1:0", None, None, tmp_path, "x")] == [
         MavlinkSink, Pacer]
     (s,) = build_sinks("save", None, None, None, tmp_path, "ndi")
-    assert isinstance(s, RerunSink) and s.path == tmp_path / "telemetry.rrd" and s.flush_every_s == 5.0
+    assert isinstance(s, RerunSink) and s.path == tmp_path / "telemetry.rrd" and s.flush_every_s == 10.0
 
 
 def test_a_live_link_paces_at_1x_by_default_and_speed_overrides(tmp_path):
     sinks = build_sinks("save", "udpin:127.0.0.1:0", None, None, tmp_path, "ndi")
     try:
         assert [type(s) for s in sinks] == [RerunSink, MavlinkSink, Pacer]
-        assert sinks[2].speed == 1.0 and sinks[0].flush_every_s == 5.0  # a file: big batches, also with a link
+        assert sinks[2].speed == 1.0 and sinks[0].flush_every_s == 10.0  # a file: big batches, also with a link
         assert (tmp_path / "telemetry.tlog").exists()
     finally:
         close_all(sinks)

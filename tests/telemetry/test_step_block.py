@@ -256,17 +256,32 @@ def test_bad_blocks_are_one_line_errors(flight, tmp_path):
     sink.close()
 
 
-def test_schedule_picks_is_the_per_step_rule():
+def _per_step_rule(t, nxt, period):
+    want = []
+    for i, ti in enumerate(t.tolist()):
+        if ti >= nxt - 1e-9:
+            want.append(i)
+            nxt = max(nxt + period, ti)
+    return want, nxt
+
+
+@pytest.mark.parametrize("grid", ["random gaps", "120 Hz", "120 Hz from 7 s"])
+def test_schedule_picks_is_the_per_step_rule(grid):
+    from aftc_flight.telemetry.blocks import _periodic_picks
+
     rng = np.random.default_rng(3)
-    t = np.cumsum(rng.uniform(0.0, 0.03, 400))
-    for period in (0.0, 0.01, 1 / 30, 0.5, math.inf):
-        nxt, want = 0.05, []
-        for i, ti in enumerate(t):
-            if ti >= nxt - 1e-9:
-                want.append(i)
-                nxt = max(nxt + period, ti)
-        got, nxt_b = schedule_picks(t, 0.05, period, 1e-9)
-        assert got == want and nxt_b == nxt, period
+    t = {"random gaps": np.cumsum(rng.uniform(0.0, 0.03, 400)), "120 Hz": np.arange(2400) * (1 / 120),
+         "120 Hz from 7 s": 7.0 + np.arange(700) * (1 / 120)}[grid]
+    for nxt0 in (0.0, 0.05, 7.0 + 1 / 30, 100.0):
+        for period in (0.0, 0.005, 0.01, 1 / 30, 0.1, 0.5, 2.0, math.inf):
+            want, nxt = _per_step_rule(t, nxt0, period)
+            got, nxt_b = schedule_picks(t, nxt0, period, 1e-9)
+            assert got == want and nxt_b == nxt, (nxt0, period)
+            assert schedule_picks(t.tolist(), nxt0, period, 1e-9) == (want, nxt)  # the loop itself
+    if grid != "random gaps":  # the vectorised path takes the regular grids (and agrees, above)
+        assert _periodic_picks(t, float(t[0]), 1 / 30, 1e-9) is not None
+        assert _periodic_picks(t, float(t[0]), 0.005, 1e-9) is None  # two due times per step: the loop
+        assert _periodic_picks(t, float(t[0]) - 1.0, 1 / 30, 1e-9) is None  # re-anchors: the loop
 
 
 @pytest.mark.parametrize("sizes", [None, [12]], ids=["per step", "0.1 s blocks"])
