@@ -15,7 +15,10 @@ reset, the first measurement, fault shapes, guidance plan) and the end (metrics,
 reference runner's own code, so they cannot drift apart.
 
 Random numbers: the sensor model's Generator makes the first measurement in Python; the rest of the
-run's draws are taken in one block in the reference's order (:mod:`.sensor_kernel`).
+run's draws are taken in one block in the reference's order (:mod:`.sensor_kernel`); each sensor fault's
+own Generator (noise, spike) likewise. Fault shapes are evaluated once on the step grid (``values``),
+link faults through their precomputed source indices (:mod:`aftc_flight.flight.links`); JSBSim fault
+properties are written only on the steps where they change.
 
 Controllers: ``ndi`` runs :func:`~aftc_flight.fast.ndi_kernel.ndi_step` inside the step kernel;
 ``active-ftc`` runs the active-FTC kernel when :mod:`aftc_flight.fast.ftc_kernel` provides it; any other
@@ -55,8 +58,11 @@ def covers(scenario, controller: str, sinks: Sequence = (), *, python_controller
     """None when :func:`run` flies this combination exactly as :func:`aftc_flight.flight.runner.run`
     does (to rounding), else the reason as one line.
 
-    Refused: other plants, link faults and unsupported modes (the reference returns an error result),
-    sinks that poll run-time injections (poll_injections), a
+    Covered: actuator faults (bias, loss of effectiveness, stuck, float, hardover; any shape), sensor
+    faults (all seven modes), link faults (delay, dropout) on command and measurement links, ideal and
+    filtered-gyro angular accelerations, noise/bias, turbulence, model error, sinks with ``step``,
+    ``step_row`` or ``step_block``. Refused: other plants, fault modes or link shapes the reference
+    refuses (it returns an error result), sinks that poll run-time injections (``poll_injections``), a
     controller without a compiled kernel (unless ``python_controller``), and a step-record layout that
     differs from the kernels' (``runner.signal_names()`` changed).
     """
@@ -73,10 +79,9 @@ def covers(scenario, controller: str, sinks: Sequence = (), *, python_controller
             return f"controller {controller} has no compiled kernel"
         if controller == "active-ftc" and _ftc_module() is None:
             return "controller active-ftc has no compiled kernel (aftc_flight.fast.ftc_kernel missing)"
-    if any(getattr(f, "kind", None) == "link" or f.mode in ("delay", "dropout") for f in scenario.faults):
-        return "link faults (delay, dropout)"
-    if unsupported_faults(scenario.faults):
-        return "unsupported fault modes"
+    dt = float(scenario.dt_s)
+    if unsupported_faults(scenario.faults, dt, int(round(scenario.duration_s / dt)), scenario.seed):
+        return "unsupported fault modes or link-fault shapes (the reference refuses them too)"
     if any(hasattr(s, "poll_injections") for s in sinks):
         return "run-time injection sinks (poll_injections)"
     if tuple(runner.signal_names()) != K.REC_NAMES:
@@ -219,8 +224,6 @@ def run(scenario, controller: str, *, seed: int | None = None, sinks: Sequence =
         injector = FaultInjector(scenario.faults, io, dt, n_steps, seed, data, rate)
     except (ValueError, RuntimeError) as e:
         return fail(str(e).splitlines()[0])
-    if sensors.links is not None or getattr(injector, "links", None) is not None:
-        return fail("compiled loop: link faults reached the set-up (covers() should refuse them)")
 
     truth0 = io.truth()
     sensors.reset(truth0)
@@ -248,13 +251,24 @@ def run(scenario, controller: str, *, seed: int | None = None, sinks: Sequence =
     sp, ss, n_draw = SK.pack_sensor_params(sensors)
     noise = rng.standard_normal((n_steps + 1, n_draw)) if n_draw else np.zeros((n_steps + 1, 0))
     ip, ist, fi, fv = _pack_injector(injector, (u_min, u_max), dt)
-    sfi, sfd = SK.pack_sensor_faults(sensors, injector.t)  # after the first measurement
-    fdat = np.ascontiguousarray(np.vstack([fv, sfd])) if (fv.size or sfd.size) else np.zeros((0, n_steps + 1))
+    # fault data rows: actuator-fault values | sensor-fault values and draws | sensor links | command links
+    n_t = injector.t.shape[0]
+    sfi, sfd = SK.pack_sensor_faults(sensors, injector.t, fv.shape[0])  # after the first measurement
+    slink, slrows = SK.pack_links(sensors.links, fv.shape[0] + sfd.shape[0], False, 9)
+    clink, clrows = SK.pack_links(injector.links, fv.shape[0] + sfd.shape[0] + slrows.shape[0], True, 6)
+    fdat = np.zeros((fv.shape[0] + sfd.shape[0] + slrows.shape[0] + clrows.shape[0], n_t))
+    o = 0
+    for block in (fv, sfd, slrows, clrows):
+        if block.shape[0]:
+            fdat[o:o + block.shape[0]] = block
+        o += block.shape[0]
+    link_events = _command_link_events(injector.links)
     parts = {"raw": np.zeros(SK.N_RAW), "pc": SK.pack_plant_constants(io.plant._origin),
              "tr": SK.truth_from_python(truth0, io._last), "sp": sp, "ss": ss, "meas": np.zeros(L.N_MEAS),
              "cmd": np.zeros(L.N_CMD), "out": np.zeros(L.N_OUT), "ip": ip, "ist": ist,
              "wr": np.zeros(K.N_WR), "evb": np.zeros(1 + 2 * len(injector.items)), "fi": fi,
-             "dt": np.array([dt]), "scr": np.zeros(K.N_SCR), "sfi": sfi, "serr": np.zeros(9)}
+             "dt": np.array([dt]), "scr": np.zeros(K.N_SCR), "sfi": sfi, "serr": np.zeros(9),
+             "slink": slink, "clink": clink}
     ftc_events = None
     if kind == 1:
         from .ndi_kernel import pack_ndi
@@ -309,6 +323,7 @@ def run(scenario, controller: str, *, seed: int | None = None, sinks: Sequence =
     stop_any, fault_bits = K.STOP_PLANT_DIVERGED, K.CODE_FAULT_WRITES | K.CODE_FAULT_EVENTS
     nonfinite_bit, ctrl_ev_bit = K.CODE_CTRL_NONFINITE, K.CODE_CTRL_EVENTS
     wr7 = wr[0:7]
+    next_link_k = min(link_events, default=-1)
     no_events: tuple = ()
     for k in range(n_steps + 1):
         # -- one numba call: truth (after the previous frame), checks, sensors, guidance, controller,
@@ -331,6 +346,11 @@ def run(scenario, controller: str, *, seed: int | None = None, sinks: Sequence =
                 break
             if code & fault_bits:
                 _fault_side_effects(code, io, wr, evb, labels, k * dt, events)
+        if k == next_link_k:  # command-link windows opening/closing (their Events follow the faults')
+            events.extend(Event(k * dt, kind, label, ch, "warning" if kind == "fault_onset" else "info")
+                          for kind, label, ch in link_events.pop(k))
+            next_link_k = min(link_events, default=-1)
+        if code:
             if code & nonfinite_bit:
                 status, msg, status_t = STATUS_DIVERGED, "non-finite controller output", k * dt
             if code & ctrl_ev_bit and kind == 2:
@@ -392,6 +412,25 @@ def run(scenario, controller: str, *, seed: int | None = None, sinks: Sequence =
     for s in sinks:
         s.finish(res)
     return res
+
+
+def _command_link_events(bank) -> dict[int, list[tuple[str, str, str]]]:
+    """Step → ``(kind, label, channel)`` of the command-link windows that open or close there
+    (:meth:`LinkBank.events` evaluated ahead: scripted windows depend on the step only)."""
+    out: dict[int, list] = {}
+    if bank is None:
+        return out
+    evs = []  # (step, fault index, event): a window [onset_k, end_k) opens and closes once
+    for j, f in enumerate(bank.faults):
+        if f.on:
+            raise ValueError("compiled loop: a command link is already open before the first step")
+        if f.onset_k < min(f.end_k, bank.n):
+            evs.append((f.onset_k, j, ("fault_onset", f.label, f.channel)))
+            if f.end_k < bank.n:
+                evs.append((f.end_k, j, ("fault_end", f.label, f.channel)))
+    for k, _, ev in sorted(evs, key=lambda e: (e[0], e[1])):
+        out.setdefault(k, []).append(ev)
+    return out
 
 
 def ftc_loop_parts(ftc, ctrl):

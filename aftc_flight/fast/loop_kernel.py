@@ -133,7 +133,7 @@ def status_check(tr, ok):
 
 
 @numba.njit(cache=True)
-def pre_step(fresh, ok, raw, pc, tr, sp, ss, z, meas, k, sfi, sfd, serr):
+def pre_step(fresh, ok, raw, pc, tr, sp, ss, z, meas, k, sfi, fdat, serr, slink):
     """Truth (when ``fresh``: from ``raw`` after a JSBSim frame, with the status checks) and the
     measurement. Returns 0 or a ``STOP_*`` code (then nothing is measured)."""
     if fresh:
@@ -141,8 +141,16 @@ def pre_step(fresh, ok, raw, pc, tr, sp, ss, z, meas, k, sfi, sfd, serr):
         code = status_check(tr, ok)
         if code != 0:
             return code
-    measure(tr, sp, ss, z, meas, k, sfi, sfd, serr)
+    measure(tr, sp, ss, z, meas, k, sfi, fdat, serr, slink, _any_linked(slink))
     return 0
+
+
+@numba.njit(cache=True)
+def _any_linked(index):
+    for i in range(index.shape[0]):
+        if index[i] >= 0.0:
+            return True
+    return False
 
 
 @numba.njit(cache=True)
@@ -178,7 +186,7 @@ def actuator_step(ip, ist, u, y_out, y):
 
 
 @numba.njit(cache=True)
-def inject_step(k, t_s, tr, u, ip, ist, fi, fv, evb, wr, scr):
+def inject_step(k, t_s, tr, u, ip, ist, fi, fv, evb, wr, scr, fdat, clink):
     """:meth:`FaultInjector.apply` for the scenario's actuator faults: which properties change (flags in
     ``wr``), onset/end events (``evb``), the healthy actuator model. Returns the ``CODE_*`` bits."""
     code = 0
@@ -248,6 +256,11 @@ def inject_step(k, t_s, tr, u, ip, ist, fi, fv, evb, wr, scr):
             for i in range(NS):
                 if fi[m, FI_VEC + i] != 0.0:
                     hold[i] = clip_f(-alpha, ip[IP_NMIN + i], ip[IP_NMAX + i])
+    kk = min(k, fdat.shape[1] - 1)
+    for i in range(NS):  # command-link fault windows count as faulted surfaces
+        r = int(clink[i])
+        if r >= 0 and fdat[r + 2, kk] != 0.0:
+            act[i] = 1.0
     for i in range(NS):
         wr[W_FB + i] = 0.0
         wr[W_FE + i] = 0.0
@@ -285,7 +298,7 @@ def inject_step(k, t_s, tr, u, ip, ist, fi, fv, evb, wr, scr):
 
 
 @numba.njit(cache=True)
-def post_step(k, t_s, kind, tr, meas, plan, out, ip, ist, fi, fv, evb, wr, rec, scr, serr):
+def post_step(k, t_s, kind, tr, meas, plan, out, ip, ist, fi, fv, evb, wr, rec, scr, serr, fdat, clink):
     """After the controller: output check, faults, JSBSim commands (``wr``) and the record row ``k``.
 
     ``kind``: 0 = the controller ran in Python (its diagnostics are written into ``rec`` by the
@@ -310,9 +323,15 @@ def post_step(k, t_s, kind, tr, meas, plan, out, ip, ist, fi, fv, evb, wr, rec, 
             elif x == -math.inf:
                 x = -1.7976931348623157e308
             u[i] = min(max(x, ip[IP_NMIN + i]), ip[IP_NMAX + i])
-    code |= inject_step(k, t_s, tr, u, ip, ist, fi, fv, evb, wr, scr)
-    for i in range(NS):
-        wr[W_SURF + i] = u[i]
+    code |= inject_step(k, t_s, tr, u, ip, ist, fi, fv, evb, wr, scr, fdat, clink)
+    kk = min(k, fdat.shape[1] - 1)
+    for i in range(NS):  # the surfaces receive what their command link delivers (u without a link)
+        r = int(clink[i])
+        if r >= 0:
+            fdat[r + 1, kk] = u[i]
+            wr[W_SURF + i] = fdat[r + 1, int(fdat[r, kk])]
+        else:
+            wr[W_SURF + i] = u[i]
     thr = out[L.O_THROTTLE]
     thr = thr if thr > 0.0 else 0.0      # Python's max(0.0, thr) (NaN -> 0.0)
     wr[W_THR] = thr if thr < 1.0 else 1.0  # Python's min(1.0, .)
@@ -390,9 +409,9 @@ from .ndi_kernel import ndi_step  # noqa: E402  (after the loop pieces it compos
 #: (offset, length) of each part at ``W[2 i], W[2 i + 1]``; the ``fi`` part is (n_faults × FI_COLS)
 #: row-major; ``C0``..``C5`` are the controller kernel's arrays (NDI: P, S; active FTC: its own).
 WORK_PARTS = ("raw", "pc", "tr", "sp", "ss", "meas", "cmd", "out", "ip", "ist", "wr", "evb", "fi", "dt",
-              "scr", "sfi", "serr", "c0", "c1", "c2", "c3", "c4", "c5")
+              "scr", "sfi", "serr", "slink", "clink", "c0", "c1", "c2", "c3", "c4", "c5")
 (H_RAW, H_PC, H_TR, H_SP, H_SS, H_MEAS, H_CMD, H_OUT, H_IP, H_IST, H_WR, H_EVB, H_FI, H_DT, H_SCR,
- H_SFI, H_SERR, H_C0, H_C1, H_C2, H_C3, H_C4, H_C5) = range(len(WORK_PARTS))
+ H_SFI, H_SERR, H_SLINK, H_CLINK, H_C0, H_C1, H_C2, H_C3, H_C4, H_C5) = range(len(WORK_PARTS))
 #: length of the ``scr`` part (scratch of one step; no meaning between steps)
 N_SCR = 7 * NS
 N_HEADER = 2 * len(WORK_PARTS)
@@ -446,9 +465,8 @@ def _load_cmd(k, plan, cmd):
 
 @numba.njit(cache=True)
 def _pre(k, ok, w, noise, plan, fdat):
-    n_act = part(w, H_FI).shape[0] // FI_COLS
     code = pre_step(k > 0, ok, part(w, H_RAW), part(w, H_PC), part(w, H_TR), part(w, H_SP), part(w, H_SS),
-                    noise[k], part(w, H_MEAS), k, _sfi(w), fdat[n_act:], part(w, H_SERR))
+                    noise[k], part(w, H_MEAS), k, _sfi(w), fdat, part(w, H_SERR), part(w, H_SLINK))
     if code == 0:
         _load_cmd(k, plan, part(w, H_CMD))
     return code
@@ -459,7 +477,7 @@ def _post(k, kind, w, plan, fdat, rec):
     fi = _fi(w)
     return post_step(k, k * part(w, H_DT)[0], kind, part(w, H_TR), part(w, H_MEAS), plan, part(w, H_OUT),
                      part(w, H_IP), part(w, H_IST), fi, fdat[:fi.shape[0]], part(w, H_EVB), part(w, H_WR),
-                     rec, part(w, H_SCR), part(w, H_SERR))
+                     rec, part(w, H_SCR), part(w, H_SERR), fdat, part(w, H_CLINK))
 
 
 @numba.njit(cache=True)

@@ -253,22 +253,24 @@ def plant_finite(tr):
 #: p q r alpha beta phi theta psi vt)
 SF_MEAS_INDEX = (L.M_P, L.M_Q, L.M_R, L.M_ALPHA, L.M_BETA, L.M_PHI, L.M_THETA, L.M_PSI, L.M_VT)
 SENSOR_MODE_CODES = {"bias": 0, "drift": 1, "noise": 2, "stuck": 3, "spike": 4, "scale": 5, "fdi": 6}
-SFI_CH, SFI_MODE, SFI_LATCHED, SFI_ONSET, SFI_PROB = 0, 1, 2, 3, 4
-SFI_COLS = 5
+SFI_CH, SFI_MODE, SFI_LATCHED, SFI_ONSET, SFI_PROB, SFI_ROW = 0, 1, 2, 3, 4, 5
+SFI_COLS = 6
 
 
-def pack_sensor_faults(sensors, t_grid: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def pack_sensor_faults(sensors, t_grid: np.ndarray, row0: int) -> tuple[np.ndarray, np.ndarray]:
     """``(sfi, sfd)`` of the sensor model's faults (after its first measurement): per fault
-    ``[channel, mode, onset latched, onset value, spike probability]`` and, per fault, two rows of
-    ``sfd``: the shape's values on the step grid and the fault's own pre-drawn random numbers (one
-    per measurement, as ``apply_sensor_mode`` draws them: a standard normal for ``noise``, a uniform
-    for ``spike``, continuing the fault's Generator)."""
+    ``[channel, mode, onset latched, onset value, spike probability, row]`` and, per fault, two rows of
+    ``sfd`` (rows ``row``, ``row + 1`` of the loop's fault-data array, ``row0`` the first): the shape's
+    values on the step grid and the fault's own pre-drawn random numbers (one per measurement, as
+    ``apply_sensor_mode`` draws them: a standard normal for ``noise``, a uniform for ``spike``,
+    continuing the fault's Generator)."""
     from ..flight.sensors import FAULT_CHANNELS
 
     n = t_grid.shape[0]
     sfi = np.zeros((len(sensors.faults), SFI_COLS))
     sfd = np.zeros((2 * len(sensors.faults), n))
     for i, (ch, f) in enumerate(sensors.faults):
+        sfi[i, SFI_ROW] = row0 + 2 * i
         sfi[i, SFI_CH] = FAULT_CHANNELS.index(ch)
         sfi[i, SFI_MODE] = SENSOR_MODE_CODES[f.mode]
         sfi[i, SFI_LATCHED] = 0.0 if f._onset_value is None else 1.0
@@ -284,10 +286,34 @@ def pack_sensor_faults(sensors, t_grid: np.ndarray) -> tuple[np.ndarray, np.ndar
     return sfi, sfd
 
 
+def pack_links(bank, row0: int, with_active: bool, n_columns: int) -> tuple[np.ndarray, np.ndarray]:
+    """``(index, rows)`` of a :class:`~aftc_flight.flight.links.LinkBank` in its current state: per
+    column the first of its rows (-1: not linked), and per linked column the rows ``[source index of
+    the delivered sample per step, sent-sample history (updated in place)]`` (+ ``[fault window
+    flag]`` with ``with_active``), placed from row ``row0`` of the loop's fault-data array."""
+    index = np.full(n_columns, -1.0)
+    if bank is not None and len(bank.columns) != n_columns:
+        raise ValueError(f"compiled loop: link bank has {len(bank.columns)} columns, expected {n_columns}")
+    per = 3 if with_active else 2
+    if bank is None or not bank.linked:
+        return index, np.zeros((0, 0))
+    n = bank.n
+    rows = np.zeros((per * len(bank.linked), n))
+    for j, c in enumerate(bank.linked):
+        index[c] = row0 + per * j
+        rows[per * j] = np.asarray(bank._src[c], dtype=float)
+        rows[per * j + 1] = np.asarray(bank._hist[c], dtype=float)
+        if with_active:
+            rows[per * j + 2] = np.asarray(bank._act[c], dtype=float)
+    return index, rows
+
+
 @numba.njit(cache=True)
-def _apply_sensor_faults(k, sfi, sfd, meas, serr, c_lo, c_hi):
+def _apply_sensor_faults(k, sfi, sfd, meas, serr, c_lo, c_hi, slink):
     """``SensorFault.apply`` / ``apply_sensor_mode`` (core.modes) for the faults on channels
-    ``c_lo <= channel < c_hi``, in list order; ``serr`` gets measured − clean per channel."""
+    ``c_lo <= channel < c_hi``, in list order, then the measurement links of those channels
+    (``slink``: see :func:`pack_links`; the controller receives the sample the link delivers);
+    ``serr`` gets measured − clean per channel (what faults and links changed)."""
     clean = np.empty(9)
     for c in range(c_lo, c_hi):
         clean[c] = meas[SF_MEAS_INDEX[c]]
@@ -297,7 +323,8 @@ def _apply_sensor_faults(k, sfi, sfd, meas, serr, c_lo, c_hi):
             continue
         j = SF_MEAS_INDEX[c]
         y = meas[j]
-        s = sfd[2 * i, k]
+        row = int(sfi[i, SFI_ROW])
+        s = sfd[row, k]
         mode = int(sfi[i, SFI_MODE])
         if s != 0.0 and sfi[i, SFI_LATCHED] == 0.0:
             sfi[i, SFI_LATCHED] = 1.0
@@ -312,12 +339,19 @@ def _apply_sensor_faults(k, sfi, sfd, meas, serr, c_lo, c_hi):
         elif mode == 3:
             meas[j] = sfi[i, SFI_ONSET]
         elif mode == 2:
-            meas[j] = y + s * sfd[2 * i + 1, k]
+            meas[j] = y + s * sfd[row + 1, k]
         else:
-            u = sfd[2 * i + 1, k]
+            u = sfd[row + 1, k]
             p = sfi[i, SFI_PROB]
             if u < p:
                 meas[j] = y + (s if u < 0.5 * p else -s)
+    for c in range(c_lo, c_hi):
+        r = int(slink[c])
+        if r >= 0:
+            j = SF_MEAS_INDEX[c]
+            kk = min(k, sfd.shape[1] - 1)
+            sfd[r + 1, kk] = meas[j]
+            meas[j] = sfd[r + 1, int(sfd[r, kk])]
     for c in range(c_lo, c_hi):
         serr[c] = meas[SF_MEAS_INDEX[c]] - clean[c]
 
@@ -331,7 +365,7 @@ def _scalar(sp, z, i, truth_value):
 
 
 @numba.njit(cache=True)
-def measure(tr, sp, ss, z, meas, k, sfi, sfd, serr):
+def measure(tr, sp, ss, z, meas, k, sfi, sfd, serr, slink, has_links):
     r"""One measurement (``SensorModel.measure``), written into ``meas``; sensor faults (``sfi``/``sfd``,
     see :func:`pack_sensor_faults`) at step ``k``, what they added in ``serr`` (FAULT_CHANNELS order).
 
@@ -351,8 +385,8 @@ def measure(tr, sp, ss, z, meas, k, sfi, sfd, serr):
         meas[L.M_P + i] = w
         meas[L.M_BETA + i] = x
     n_sf = sfi.shape[0]
-    if n_sf:
-        _apply_sensor_faults(k, sfi, sfd, meas, serr, 0, 5)
+    if n_sf or has_links:
+        _apply_sensor_faults(k, sfi, sfd, meas, serr, 0, 5, slink)
     if sp[SP_FILTERED] != 0.0:
         b0, b1, b2 = sp[SP_B], sp[SP_B + 1], sp[SP_B + 2]
         a1, a2 = sp[SP_A], sp[SP_A + 1]
@@ -372,8 +406,8 @@ def measure(tr, sp, ss, z, meas, k, sfi, sfd, serr):
     meas[L.M_THETA] = _scalar(sp, z, 1, tr[T_THETA])
     meas[L.M_PSI] = _scalar(sp, z, 2, tr[T_PSI])
     meas[L.M_VT] = _scalar(sp, z, 3, tr[T_VT])
-    if n_sf:
-        _apply_sensor_faults(k, sfi, sfd, meas, serr, 5, 9)
+    if n_sf or has_links:
+        _apply_sensor_faults(k, sfi, sfd, meas, serr, 5, 9, slink)
     meas[L.M_ALT] = _scalar(sp, z, 4, tr[T_ALT])
     meas[L.M_GAMMA] = tr[T_GAMMA]
     meas[L.M_QBAR] = tr[T_QBAR]

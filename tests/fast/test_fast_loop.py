@@ -203,6 +203,19 @@ def test_sensor_faults_of_every_mode_equal_reference():
             assert np.any(fast.signals[f"sensor_fault_{c}"] != 0.0), c
 
 
+@pytest.mark.parametrize("rel,controller", [("realistic/rudder_command_delay.yaml", "active-ftc"),
+                                            ("realistic/q_sensor_dropout.yaml", "active-ftc"),
+                                            ("realistic/aileron_command_dropout.yaml", "ndi")])
+def test_link_faults_equal_reference(rel, controller):
+    sc = _sc(rel, 12.5)  # the links open at 10 s
+    ref = runner.run(sc, controller, seed=2)
+    fast = loop.run(sc, controller, seed=2, python_controller=_py_ctrl(sc, controller))
+    _assert_same(ref, fast)
+    assert any(e.kind == "fault_onset" for e in ref.events) or "sensor" in rel
+    assert any(np.any(fast.signals[k] != 0.0) for k in ("fault_true_rudder_deg", "sensor_fault_q_dps",
+                                                        "fault_true_aileron_deg"))
+
+
 def test_deterministic_and_block_sinks():
     sc = _sc("realistic/aileron_bias_step.yaml", 2.0)
     a = loop.run(sc, "ndi", seed=5)
@@ -246,13 +259,15 @@ def test_covers_reasons():
 
     assert loop.covers(sc, "ndi", [Poller()]) == "run-time injection sinks (poll_injections)"
     data = sc.model_dump(by_alias=True)
-    link = dict(data, faults=[{"channel": "aileron", "mode": "delay",
-                               "shape": {"type": "step", "start_s": 0.5, "amplitude": 0.05}}])
-    for d, why in ((link, "link faults (delay, dropout)"),):
-        s2 = validate_scenario(d)
-        assert loop.covers(s2, "ndi") == why
-        r = loop.run(s2, "ndi")
-        assert r.status == "error" and r.engine == "compiled"
+    short = dict(data, faults=[{"channel": "aileron", "mode": "delay",  # below half a step: refused
+                                "shape": {"type": "step", "start_s": 0.5, "amplitude_s": 0.001}}])
+    s2 = validate_scenario(short)
+    assert "unsupported" in loop.covers(s2, "ndi")
+    r, ref = loop.run(s2, "ndi"), runner.run(s2, "ndi")
+    assert r.status == ref.status == "error" and r.message == ref.message and r.engine == "compiled"
+    ok = dict(data, faults=[{"channel": "aileron", "mode": "delay",
+                             "shape": {"type": "step", "start_s": 0.5, "amplitude_s": 0.05}}])
+    assert loop.covers(validate_scenario(ok), "ndi") is None
 
 
 @pytest.mark.parametrize("rel", ["paper/aileron_triangle.yaml", "paper/rudder_triangle.yaml",
