@@ -32,8 +32,8 @@ def parse_rerun_option(rerun: str | None) -> tuple[str, str | None]:
 
 
 #: Simulated seconds between Rerun batches: a viewer (spawn/connect) gets 4 updates per simulated
-#: second; a saved file is read after the run, so it gets fewer, larger batches (a Rerun send costs
-#: ~25 µs of main thread plus the writer threads' per-chunk work, whatever the batch length).
+#: second; a saved file is read after the run, so it gets fewer, larger batches (a batch costs ~1 ms
+#: of main thread whatever its length, ~25 µs per panel, plus the writer threads' per-chunk work).
 LIVE_FLUSH_S = 0.25
 SAVE_FLUSH_S = 10.0
 

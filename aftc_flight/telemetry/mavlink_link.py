@@ -15,6 +15,12 @@ by ``SYS_FAILURE_EN``), anything else COMMAND_ACK UNSUPPORTED; the parameter pro
 :class:`.mavlink_params.ParamTable`; an empty mission list; TIMESYNC. With a key every inbound frame must
 be signed with it and newer than the stream's last one; others are dropped and counted in ``stats``.
 Every frame sent and every valid frame received goes to the tlog.
+
+Cost: the streamed messages are framed by :class:`.mavlink_frames.FrameEncoder` (the bytes pymavlink
+would send, without a message object per frame), and on UDP the frames of one step (``step``,
+``step_row``) or one block (``step_block``) go out concatenated in datagrams of at most 1400 bytes, as
+PX4 and ArduPilot send them. With ``step_block`` the streams are picked from the block's rows by the
+same due-time rule as per step, and inbound traffic is read once per block.
 """
 
 from __future__ import annotations
@@ -337,6 +343,8 @@ class MavlinkSink:
         (<= 0.1 s of simulated time for the compiled loop). Events of the block come after it
         (``event``), so their STATUSTEXT follows the block's stream messages.
         """
+        if self.meta is None:
+            raise TelemetryError("mavlink sink: step_block before start")
         t, r = check_block(t_s, rows, len(self._names), self._last_block_t)
         k = t.shape[0]
         if k == 0:

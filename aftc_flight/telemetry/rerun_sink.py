@@ -433,6 +433,8 @@ class RerunSink:
         batch is full), so entity paths, sample counts, values and the trajectory's segments are equal.
         The cost is two array copies per block instead of a row copy per step.
         """
+        if not self._started or self._rec is None:
+            raise TelemetryError("rerun sink: step_block before start or after finish")
         t, rows = check_block(t_s, rows, self._buf.shape[1], self._last_t)
         k = t.shape[0]
         if k == 0:

@@ -254,6 +254,14 @@ def test_bad_blocks_are_one_line_errors(flight, tmp_path):
     with pytest.raises(TelemetryError, match="non-decreasing"):
         sink.step_block(flight.t[:12], flight.rows[:12])  # the same block again
     sink.close()
+    with pytest.raises(TelemetryError, match="after finish"):
+        sink.step_block(flight.t[12:24], flight.rows[12:24])
+    with pytest.raises(TelemetryError, match="before start"):
+        RerunSink("save", path=tmp_path / "y.rrd").step_block(flight.t[:1], flight.rows[:1])
+    link = MavlinkSink("udpin:127.0.0.1:0")
+    with pytest.raises(TelemetryError, match="before start"):
+        link.step_block(flight.t[:1], flight.rows[:1])
+    link.close()
 
 
 def _per_step_rule(t, nxt, period):
