@@ -328,3 +328,18 @@ def test_plug_in_on_a_users_fgfdmexec():
     fast = loop.run(sc, "ndi", seed=3, fdm=fdms[1])
     _assert_same(ref, fast)
     assert fdms[1]["simulation/sim-time-sec"] == pytest.approx(11.0, abs=0.02)
+
+
+def test_interrupted_and_progress_like_the_reference():
+    sc = _sc("paper/aileron_triangle.yaml", 3.0)
+
+    def stopper():
+        calls = []
+        return lambda: calls.append(1) or len(calls) > 150
+
+    prog_ref, prog_fast = [], []
+    ref = runner.run(sc, "ndi", seed=1, should_stop=stopper(), progress=prog_ref.append)
+    fast = loop.run(sc, "ndi", seed=1, should_stop=stopper(), progress=prog_fast.append)
+    assert ref.status == "interrupted" and ref.time_s.size == 151
+    _assert_same(ref, fast)
+    assert prog_fast == prog_ref and len(prog_ref) == 13
