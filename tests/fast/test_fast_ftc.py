@@ -388,3 +388,27 @@ def test_non_default_settings_replay(recorded, case, variant, expect):
     assert du <= 1e-9
     assert ev_got == ev_ref
     assert any(expect in e.text for e in ev_ref)
+
+
+@pytest.mark.jsbsim
+def test_pack_mid_run_continues_like_the_reference(recorded):
+    """pack_active_ftc of a controller in the middle of a run (alarms on, a surface declared, the
+    re-ganged allocator active) carries every state: both continue with the same outputs and Events."""
+    from aftc_flight.fast.ftc_kernel import CompiledActiveFTC
+
+    make_fresh, steps, _ = recorded["right_aileron_stuck"]
+    ref = make_fresh()
+    t_decl = next(e.t_s for _, _, _, evs in steps for e in evs if e.kind == "failure_declared")
+    k0 = next(k for k, (m, _, _, _) in enumerate(steps) if m.t_s > t_decl + 0.2)
+    for m, cmd, _, _ in steps[:k0]:
+        ref.step(m, cmd)
+    ref.pop_events()
+    assert ref.allocator.reconfigured and any(ref._prev_alarm)
+    got = CompiledActiveFTC.from_controller(ref)  # packed copies: the reference itself continues
+    du = 0.0
+    for m, cmd, _, _ in steps[k0:]:
+        a, b = ref.step(m, cmd), got.step(m, cmd)
+        du = max(du, float(np.max(np.abs(a.surf_cmd_rad - b.surf_cmd_rad))))
+        assert a.diagnostics == pytest.approx(b.diagnostics, abs=1e-9)
+        assert ref.pop_events() == got.pop_events()
+    assert du <= 1e-12
