@@ -16,8 +16,8 @@ Sensor faults (scenario and run-time, on ``p q r alpha beta phi theta psi vt``) 
 model: the controller sees the corrupted measurement, the truth is untouched; ``sensor_fault_<ch>_<unit>``
 (``_dps`` for p, q, r, ``_mps`` for vt, ``_deg`` otherwise) records what they add to the measurement (0
 without one). ``RunMeta.extra["runtime_sensor_channels"]`` tells sinks (MAVLink) which sensor channels a
-run-time injection may address, ``RunMeta.extra["runtime_link_modes"]`` that run-time ``delay``
-(magnitude in s) and ``dropout`` (probability) injections are flown on actuator and sensor channels.
+run-time injection may address. Run-time ``delay`` (magnitude in s) and ``dropout`` (probability)
+injections (:class:`~aftc_flight.runtime.InjectedFault`) are flown on actuator and sensor channels.
 
 Link faults (``delay`` in s, ``dropout`` probability; :mod:`aftc_flight.flight.links`): on an actuator
 channel the surfaces receive the delayed / dropped-and-held command (``surf_cmd_*`` stays the command
@@ -194,8 +194,7 @@ def run(scenario, controller: str, *, seed: int | None = None, sinks: Sequence =
                    fdi_channels=CHANNELS if controller == "active-ftc" else (),
                    thresholds=thresholds_deg if controller == "active-ftc" else {},
                    extra={"seed": seed, "controller_class": type(ctrl).__name__,
-                          "runtime_sensor_channels": FAULT_CHANNELS,
-                          "runtime_link_modes": ("delay", "dropout")})
+                          "runtime_sensor_channels": FAULT_CHANNELS})
     for s in sinks:
         s.start(meta)
     pollers = [s for s in sinks if hasattr(s, "poll_injections")]

@@ -243,7 +243,6 @@ def test_runtime_link_injections_fly_and_clear():
                      (t1, InjectedFault("aileron", "delay", 0.001))])
     r = runner.run(_scen([], duration=3.0), "ndi", sinks=[inj])
     assert r.status == "ok", r.message
-    assert inj.meta.extra["runtime_link_modes"] == ("delay", "dropout")
     cmd, pos = _arrays(r, "surf_cmd_{}_deg"), _arrays(r, "surf_pos_{}_deg")
     rx = _delayed(cmd, [4, 5], k0, n)
     rx[k1:, 4:] = cmd[k1:, 4:]  # cleared: the newest command at once
@@ -373,3 +372,22 @@ def test_time_varying_delay_follows_the_shape_and_only_all_short_delays_are_refu
     ramp = _scen([{"channel": "rudder", "mode": "delay",
                    "shape": {"type": "ramp", "start_s": 1.0, "duration_s": 2.0, "amplitude_s": 0.3}}])
     assert runner.check_scenario(ramp) == []
+
+
+@pytest.mark.jsbsim
+@pytest.mark.parametrize("fault", [
+    {"channel": "rudder", "mode": "delay", "shape": {"type": "step", "start_s": 1.0, "amplitude_s": 0.1}},
+    {"channel": "q", "mode": "dropout", "shape": {"type": "step", "start_s": 1.0, "amplitude": 0.7}}])
+def test_compiled_loop_flies_link_faults_like_the_python_runner_or_declines_them(fault):
+    """Guard for the engine dispatch: the compiled loop (aftc_flight.fast) must either decline a
+    link-fault scenario (covers() gives a reason) or give the reference's numbers."""
+    loop = pytest.importorskip("aftc_flight.fast.loop")
+    from aftc_flight.flight import runner
+
+    sc = _scen([fault], duration=2.5)
+    if loop.covers(sc, "ndi") is not None:
+        return
+    ref, fast = runner.run(sc, "ndi"), loop.run(sc, "ndi")
+    assert (fast.status, fast.time_s.size) == (ref.status, ref.time_s.size)
+    for name, v in ref.signals.items():
+        assert np.allclose(fast.signals[name], v, rtol=0, atol=1e-6, equal_nan=True), name
