@@ -286,6 +286,7 @@ class MavlinkSink:
         self._fi = [(fault_signal(names, "true", c), n) for c, n in named_value_names(self.fdi, "fi").items()]
         self._fe = [x for x in self._fe if x[0] is not None]
         self._fi = [x for x in self._fi if x[0] is not None]
+        self._named = [(sig, name.encode()) for sig, name in self._fe + self._fi]  # NAMED_VALUE_FLOAT
         self._epoch_s = self._wall()
         # streams need their signals: a fuel cell or a power grid gets no attitude or position
         have = set(names)
@@ -586,8 +587,8 @@ class MavlinkSink:
 
     def _send_named_values(self, t_s: float, v: Mapping[str, float]) -> None:
         ms = round(t_s * 1000) & 0xFFFFFFFF
-        for sig, name in self._fe + self._fi:
-            self._emit("NAMED_VALUE_FLOAT", (ms, name.encode(), _f(v, sig, math.nan)))
+        for sig, name in self._named:
+            self._emit("NAMED_VALUE_FLOAT", (ms, name, _f(v, sig, math.nan)))
 
     def send_statustext(self, text: str, severity: int, t_s: float, *, force: bool = False) -> None:
         """Send ``text`` as STATUSTEXT (chunked by 50 chars); at most 20 per simulated second."""
