@@ -94,17 +94,23 @@ def main(argv: list[str] | None = None) -> int:
     with ProcessPoolExecutor(max_workers=max(1, a.jobs)) as ex:
         res = dict(zip(jobs, ex.map(_one, jobs)))
 
-    print(f"{'scenario':30s} {'axis':5s} {'active':>7s} {'ndi':>7s} {'indi':>7s} {'adapt':>7s} {'act/ndi':>7s}  "
-          "detection delay / false alarms / declared failed (active FTC)")
-    axes, notes = {}, []
+    axes = {}
     for p in paths:
-        sc = scs[p]
-        chans = [f.channel for f in sc.faults]
+        chans = [f.channel for f in scs[p].faults]
         axis = next((faulted_axis(c) for c in chans if faulted_axis(c)), None)
-        rows = {c: res[(p, c, False)] for c in CONTROLLERS}
         if axis is None:  # fault-free: worst axis of the active FTC
-            axis = max(rows["active-ftc"]["rmse"], key=lambda k: rows["active-ftc"]["rmse"][k])
+            rm = res[(p, "active-ftc", False)]["rmse"]
+            axis = max(rm, key=lambda k: rm[k])
         axes[p] = axis
+    pairs = {} if a.no_paired else {p: _pair_row(p, scs[p], res, axes[p], paired_deviation_rmse)
+                                    for p in paths if scs[p].faults}
+
+    print(f"{'scenario':30s} {'axis':5s} {'active':>7s} {'ndi':>7s} {'indi':>7s} {'adapt':>7s} {'act/ndi':>7s} "
+          f"{'pair a/n':>8s}  detection delay / false alarms / declared failed (active FTC)")
+    notes = []
+    for p in paths:
+        axis = axes[p]
+        rows = {c: res[(p, c, False)] for c in CONTROLLERS}
 
         def cell(c: str) -> str:
             r = rows[c]
@@ -112,17 +118,20 @@ def main(argv: list[str] | None = None) -> int:
 
         v = {c: rows[c]["rmse"].get(axis, math.nan) for c in CONTROLLERS}
         ratio = _ratio(v["active-ftc"], v["ndi"])
+        pr = pairs.get(p)
+        pcell = f"{_ratio(pr[0]['active-ftc'], pr[0]['ndi']):8.2f}" if pr else f"{'-':>8s}"
         af = rows["active-ftc"]
         det = ", ".join(f"{k} {d:.2f}s" if d is not None else f"{k} missed"
                         for k, d in af.get("detection", {}).items())
         print(f"{Path(p).stem:30s} {axis[:-4]:5s} {cell('active-ftc')} {cell('ndi')} {cell('indi')} "
-              f"{cell('adaptive-ftc')} {ratio:7.2f}  {det or '-'} / FA {af.get('false_alarms')} / "
+              f"{cell('adaptive-ftc')} {ratio:7.2f} {pcell}  {det or '-'} / FA {af.get('false_alarms')} / "
               f"{', '.join(af.get('failed', [])) or '-'}" + ("" if af["status"] == "ok" else f" [{af['status']}]"))
         if v["indi"] < v["active-ftc"]:
             notes.append(f"{Path(p).stem}: INDI beats active FTC on {axis[:-4]} "
-                         f"({v['indi']:.3f} < {v['active-ftc']:.3f} deg)")
+                         f"({v['indi']:.4f} < {v['active-ftc']:.4f} deg)")
     print("* = lost control (RMSE up to the loss). Plain RMSE (4.31) in deg on the faulted axis "
-          "(fault-free: worst axis); issue-4 target act/ndi <= 0.5.")
+          "(fault-free: worst axis); issue-4 target act/ndi <= 0.5 (judged on this plain ratio). "
+          "pair a/n: the same ratio of the paired deviation RMSE (table below).")
     for n in notes:
         print("note: " + n)
     if a.no_paired:
@@ -134,27 +143,11 @@ def main(argv: list[str] | None = None) -> int:
           + f" {'act/ndi':>7s}   floor " + " ".join(f"{SHORT[c]:>6s}" for c in CONTROLLERS)
           + "   lower bound act/ndi")
     notes = []
-    for p in paths:
-        sc = scs[p]
-        if not sc.faults:
-            continue
+    for p, (pair, floor, bound) in pairs.items():
         axis = axes[p]
-        onset = min(f.shape.first_start_s() for f in sc.faults)
-        pair, floor = {}, {}
-        for c in CONTROLLERS:
-            fr, ff = res[(p, c, False)], res[(p, c, True)]
-            try:
-                pair[c] = paired_deviation_rmse(fr["time_s"], fr["true"][axis], ff["time_s"], ff["true"][axis],
-                                                onset_s=onset)
-            except ValueError as e:
-                print(f"error: {Path(p).stem} {c}: {e}", file=sys.stderr)
-                pair[c] = math.nan
-            floor[c] = ff["rmse"].get(axis, math.nan)
-        plain_ndi = res[(p, "ndi", False)]["rmse"].get(axis, math.nan)
         print(f"{Path(p).stem:30s} {axis[:-4]:5s} " + " ".join(f"{pair[c]:7.3f}" for c in CONTROLLERS)
               + f" {_ratio(pair['active-ftc'], pair['ndi']):7.2f}         "
-              + " ".join(f"{floor[c]:6.3f}" for c in CONTROLLERS)
-              + f"   {_ratio(floor['active-ftc'], plain_ndi):7.2f}")
+              + " ".join(f"{floor[c]:6.3f}" for c in CONTROLLERS) + f"   {bound:7.2f}")
         if pair["indi"] < pair["active-ftc"]:
             notes.append(f"{Path(p).stem}: INDI's fault-attributable deviation is smaller on {axis[:-4]} "
                          f"({pair['indi']:.3f} < {pair['active-ftc']:.3f} deg)")
@@ -163,6 +156,22 @@ def main(argv: list[str] | None = None) -> int:
     for n in notes:
         print("note: " + n)
     return 0
+
+
+def _pair_row(p: str, sc, res: dict, axis: str, paired_deviation_rmse) -> tuple[dict, dict, float]:
+    """(paired deviation RMSE per controller, fault-free floor per controller, active floor / NDI plain)."""
+    onset = min(f.shape.first_start_s() for f in sc.faults)
+    pair, floor = {}, {}
+    for c in CONTROLLERS:
+        fr, ff = res[(p, c, False)], res[(p, c, True)]
+        try:
+            pair[c] = paired_deviation_rmse(fr["time_s"], fr["true"][axis], ff["time_s"], ff["true"][axis],
+                                            onset_s=onset)
+        except ValueError as e:
+            print(f"error: {Path(p).stem} {c}: {e}", file=sys.stderr)
+            pair[c] = math.nan
+        floor[c] = ff["rmse"].get(axis, math.nan)
+    return pair, floor, _ratio(floor["active-ftc"], res[(p, "ndi", False)]["rmse"].get(axis, math.nan))
 
 
 if __name__ == "__main__":

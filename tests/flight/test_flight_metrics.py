@@ -83,3 +83,52 @@ def test_fault_free_twin_keeps_everything_but_the_faults():
     assert twin.environment == sc.environment and twin.sensors == sc.sensors
     assert twin.model_error == sc.model_error and twin.commands == sc.commands
     assert len(sc.faults) == 1  # the original is not mutated
+
+
+def _table_module():
+    import importlib.util
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parents[2] / "scripts" / "realistic_table.py"
+    spec = importlib.util.spec_from_file_location("realistic_table_script", path)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def test_realistic_table_pair_row_from_recorded_runs(capsys):
+    """scripts/realistic_table.py's paired row on synthetic run records: paired RMSE per controller,
+    the twin's floor, the floor bound; a broken pairing is reported (stderr) and gives NaN."""
+    from types import SimpleNamespace
+
+    rt = _table_module()
+    t = _grid(2401)
+    rng = np.random.default_rng(5)
+    floor = rng.normal(0.0, 0.7, t.size)
+    step = np.where(t >= 12.0, 1.0, 0.0)
+    res = {}
+    for k, c in enumerate(rt.CONTROLLERS):
+        gain = {"active-ftc": 0.2, "ndi": 2.0, "indi": 0.3, "adaptive-ftc": 0.5}[c]
+        fault = floor + gain * step
+        if c == "adaptive-ftc":
+            fault = fault.copy()
+            fault[10] += 0.5  # differs before the onset: the pairing is broken
+        res[("x", c, False)] = {"time_s": t, "true": {"beta_deg": fault},
+                                "rmse": {"beta_deg": float(np.sqrt(np.mean(fault ** 2)))}}
+        res[("x", c, True)] = {"time_s": t, "true": {"beta_deg": floor},
+                               "rmse": {"beta_deg": float(np.sqrt(np.mean(floor ** 2)))}}
+    sc = SimpleNamespace(faults=[SimpleNamespace(shape=SimpleNamespace(first_start_s=lambda: 12.0))])
+    pair, fl, bound = rt._pair_row("x", sc, res, "beta_deg", paired_deviation_rmse)
+    frac = math.sqrt(np.mean(t >= 12.0))
+    assert pair["active-ftc"] == pytest.approx(0.2 * frac) and pair["ndi"] == pytest.approx(2.0 * frac)
+    assert pair["indi"] == pytest.approx(0.3 * frac)
+    assert math.isnan(pair["adaptive-ftc"])
+    assert "adaptive-ftc: paired_deviation_rmse: the paired runs differ by 0.5" in capsys.readouterr().err
+    assert fl["ndi"] == pytest.approx(float(np.sqrt(np.mean(floor ** 2))))
+    assert bound == pytest.approx(fl["active-ftc"] / res[("x", "ndi", False)]["rmse"]["beta_deg"])
+
+
+def test_faulted_axis_of_each_channel():
+    rt = _table_module()
+    assert [rt.faulted_axis(c) for c in ("aileron_right", "stabilator_left", "elevator", "rudder", "p", "vt", None)] \
+        == ["mu_deg", "alpha_deg", "alpha_deg", "beta_deg", "mu_deg", None, None]
