@@ -540,3 +540,24 @@ def test_ndi_step_over_recorded_loss_of_control():
         mp.undo()
     du, dthr, n, _ = _replay(made)
     assert n > 1900 and du <= 1e-10 and dthr <= 1e-12
+
+
+def test_pack_ndi_of_active_ftc_gives_its_ndi_part(model):
+    """pack_ndi on an ActiveFTCController (subclass): its rate_command/throttle and the allocator."""
+    from aftc_flight.controllers.active_ftc import ActiveFTCController
+    rng = np.random.default_rng(141)
+    act = ActiveFTCController(model, alloc_config(), DT, actuator=(0.0424, 0.02, 250 * D2R))
+    act.reset(rand_measured(rng), np.zeros(6), 0.37)
+    p, s = K.pack_ndi(act)
+    assert s[K.S_THR_TRIM] == 0.37
+    pa_act, sa_act = K.pack_actuator(act.act_model)
+    wc = np.empty(3)
+    y = np.empty(6)
+    for k in range(60):
+        m, cmd = rand_measured(rng, k * DT), rand_command(rng)
+        K.rate_command(p, s, K.pack_measured(m), K.pack_command(cmd), wc)
+        assert close(wc, act.rate_command(m, cmd))
+        assert close(K.throttle(p, s, K.pack_measured(m), K.pack_command(cmd)), act.throttle(m, cmd))
+        x = rng.normal(0.0, 0.2, 6)
+        K.actuator_step(pa_act, sa_act, x, y)
+        assert close(y, act.act_model.step(x), rtol=1e-13, atol=1e-15)
