@@ -81,7 +81,7 @@ from .onboard_kernel import (N_PMODEL, gamma_mu, onboard_f_in3, onboard_inner, o
                              onboard_outer_f3, pack_onboard)
 
 __all__ = [
-    "N_P", "N_S", "P_ALLOC", "P_ALLOC_END", "S_ALLOC", "S_ALLOC_END",
+    "N_P", "N_S", "P_ALLOC", "P_ALLOC_END", "S_ALLOC", "S_ALLOC_END", "S_WORK", "N_WORK", "N_PACT", "N_SACT",
     "pack_onboard", "onboard_inner", "onboard_outer_f", "onboard_f_in3", "onboard_outer_f3", "gamma_mu",
     "pack_ndi", "pack_alloc", "pack_actuator", "pack_measured", "pack_command",
     "apply_g_out_inverse", "rate_command", "accel_demand", "inner_virtual", "throttle",
@@ -137,7 +137,8 @@ def N_SACT(n: int, frames: int) -> int:
 # ------------------------------------------------------------------ packing (Python side)
 def pack_ndi(ctrl) -> tuple[np.ndarray, np.ndarray]:
     """``(P, S)`` of a Python :class:`~aftc_flight.controllers.ndi.NDIController` (or a subclass such as
-    :class:`~aftc_flight.controllers.active_ftc.ActiveFTCController`), called after its ``reset()``.
+    :class:`~aftc_flight.controllers.active_ftc.ActiveFTCController`), called after its ``reset()``;
+    of a :class:`CompiledNDI`, copies of its current arrays.
 
     Raises
     ------
@@ -145,6 +146,8 @@ def pack_ndi(ctrl) -> tuple[np.ndarray, np.ndarray]:
         If ``ctrl`` is not an NDIController or its onboard model is not the airframe's.
     """
     from ..controllers.ndi import NDIController
+    if isinstance(ctrl, CompiledNDI):
+        return ctrl.P.copy(), ctrl.S.copy()
     if not isinstance(ctrl, NDIController):
         raise TypeError(f"pack_ndi needs an NDIController, got {type(ctrl).__name__}")
     g = ctrl.gains

@@ -387,6 +387,16 @@ class _Recording:
         return self.inner.step(m, cmd)
 
 
+def _python_engine():
+    """``engine="python"`` where the runner has engines (it would otherwise fly the compiled loop)."""
+    import inspect
+    from aftc_flight.flight import runner
+    return {"engine": "python"} if "engine" in inspect.signature(runner.run).parameters else {}
+
+
+_PYTHON_ENGINE = _python_engine()
+
+
 def _record(path, duration_s, monkeypatch, status="ok"):
     from aftc_flight.flight import runner
     from aftc_flight.scenario.loader import load_scenario_file
@@ -402,7 +412,7 @@ def _record(path, duration_s, monkeypatch, status="ok"):
 
     with monkeypatch.context() as mp:
         mp.setattr(runner, "build_controller", build)
-        res = runner.run(sc, "ndi")
+        res = runner.run(sc, "ndi", **_PYTHON_ENGINE)
     assert res.status == status, res.message
     return made, res
 
@@ -471,7 +481,7 @@ def test_compiled_ndi_flies_the_same_run(recorded, monkeypatch):
         return K.CompiledNDI(model, alloc, dt_s) if name == "ndi" else orig(name, model, alloc, dt_s, *a, **kw)
 
     monkeypatch.setattr(runner, "build_controller", build)
-    res = runner.run(sc, "ndi")
+    res = runner.run(sc, "ndi", **_PYTHON_ENGINE)
     assert res.status == "ok"
     for s_ in SURFACES:
         a, b = res.signals[f"surf_cmd_{s_}_deg"], res_ref.signals[f"surf_cmd_{s_}_deg"]
@@ -561,3 +571,26 @@ def test_pack_ndi_of_active_ftc_gives_its_ndi_part(model):
         x = rng.normal(0.0, 0.2, 6)
         K.actuator_step(pa_act, sa_act, x, y)
         assert close(y, act.act_model.step(x), rtol=1e-13, atol=1e-15)
+
+
+def test_ndi_reset_equals_packing_a_reset_controller(model):
+    rng = np.random.default_rng(151)
+    ref, p, s = make_pair(model)
+    for k in range(20):
+        K.ndi_step(p, s, K.pack_measured(rand_measured(rng, k * DT)), K.pack_command(rand_command(rng)),
+                   np.zeros(L.N_OUT))
+    K.declare_failed(s[K.S_ALLOC:K.S_ALLOC_END], 2, True, 0.1, True, 0.05)
+    K.ndi_reset(p, s, 0.55)
+    ref.reset(rand_measured(rng), np.zeros(6), 0.55)
+    p2, s2 = K.pack_ndi(ref)
+    assert np.array_equal(p, p2)
+    assert np.array_equal(s[:K.S_ALLOC_END], s2[:K.S_ALLOC_END]) and not K.reconfigured(s[K.S_ALLOC:K.S_ALLOC_END])
+
+
+def test_pack_ndi_of_compiled_ndi_copies_its_state(model):
+    rng = np.random.default_rng(161)
+    comp = K.CompiledNDI(model, alloc_config(), DT)
+    comp.reset(rand_measured(rng), np.zeros(6), 0.4)
+    comp.step(rand_measured(rng), rand_command(rng))
+    p, s = K.pack_ndi(comp)
+    assert np.array_equal(p, comp.P) and np.array_equal(s, comp.S) and s is not comp.S
