@@ -6,9 +6,11 @@ here performs the same steps (ganged inversion of seed eq. (4.23) with channel-l
 axis-prioritised bounded least squares :func:`priority_wls`, frozen commands of declared surfaces).
 3×3 inverses are the same adjugate formula; the pseudo-inverse of the (positive semidefinite)
 :math:`BW^{-1}B^T` is taken by Jacobi eigen-decomposition (:func:`pinv_psd`) and least squares by
-Householder QR (:func:`lstsq_qr`) instead of numpy's LAPACK SVD-based routines: the same answers to
-rounding for these tiny systems (tested), and numba compiles them in a fraction of the time its
-``np.linalg`` needs.
+Householder QR (:func:`lstsq_qr`) instead of numpy's LAPACK SVD-based routines: the same answers
+to rounding for these tiny systems (both backward stable: they differ by a few eps × the condition
+number, tested), no LAPACK exception on non-finite input, and a shorter cold compile (numba's
+``np.linalg.lstsq`` alone takes ~12 s to compile; the NDI kernels' cold compile went from 18.8 to
+15.1 s CPU).
 
 Parameters ``PA`` (flat float64, ``N_PALLOC``):
 
