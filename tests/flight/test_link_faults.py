@@ -4,6 +4,7 @@ flights, run-time injection, determinism, and bit-identity with the link path on
 
 from __future__ import annotations
 
+import inspect
 import math
 from pathlib import Path
 
@@ -90,6 +91,15 @@ def test_links_in_series_compose_and_clearing_keeps_the_past():
 
 # ---------------------------------------------------------------- JSBSim flights
 
+def _run(sc, controller, **kw):
+    """The Python reference loop (``engine="python"`` where the runner dispatches to a compiled one)."""
+    from aftc_flight.flight import runner
+
+    if "engine" in inspect.signature(runner.run).parameters:
+        kw.setdefault("engine", "python")
+    return runner.run(sc, controller, **kw)
+
+
 def _scen(faults, duration=5.0, seed=3, noise=None, accel="ideal"):
     sensors = {"angular_accel": accel}
     if noise:
@@ -127,10 +137,8 @@ def _delayed(cmd, cols, k0, n):
 
 @pytest.mark.jsbsim
 def test_rudder_command_delay_lags_the_surfaces_by_exactly_round_delay_over_dt():
-    from aftc_flight.flight import runner
-
     sc = _scen([{"channel": "rudder", "mode": "delay", "shape": {"type": "step", "start_s": 1.0, "amplitude_s": 0.2}}])
-    r = runner.run(sc, "ndi")
+    r = _run(sc, "ndi")
     assert r.status == "ok", r.message
     n, k0 = round(0.2 / DT), round(1.0 / DT)
     cmd, pos = _arrays(r, "surf_cmd_{}_deg"), _arrays(r, "surf_pos_{}_deg")
@@ -147,12 +155,10 @@ def test_rudder_command_delay_lags_the_surfaces_by_exactly_round_delay_over_dt()
 
 @pytest.mark.jsbsim
 def test_aileron_command_dropout_p1_holds_the_last_command_and_p0_is_no_fault():
-    from aftc_flight.flight import runner
-
     k0 = round(1.0 / DT)
     sc1 = _scen([{"channel": "aileron", "mode": "dropout",
                   "shape": {"type": "step", "start_s": 1.0, "amplitude": 1.0, "end_s": 2.0}}], duration=3.0)
-    r = runner.run(sc1, "ndi")
+    r = _run(sc1, "ndi")
     assert r.status == "ok", r.message
     cmd, pos = _arrays(r, "surf_cmd_{}_deg"), _arrays(r, "surf_pos_{}_deg")
     rx = cmd.copy()
@@ -161,9 +167,9 @@ def test_aileron_command_dropout_p1_holds_the_last_command_and_p0_is_no_fault():
     assert np.max(np.abs(_model_positions(rx, pos[0], LIM) - pos)) < 1e-9
     assert np.ptp(cmd[k0:k1, 0]) > 1e-3  # the controller kept commanding
     # p = 0 over the whole run: the link path is on (history, transmit) and changes nothing, bit for bit
-    ref = runner.run(_scen([], duration=3.0), "ndi")
+    ref = _run(_scen([], duration=3.0), "ndi")
     for mode, ch in (("dropout", "aileron"), ("dropout", "q")):
-        r0 = runner.run(_scen([{"channel": ch, "mode": mode, "shape": {"type": "step", "start_s": 0.0,
+        r0 = _run(_scen([{"channel": ch, "mode": mode, "shape": {"type": "step", "start_s": 0.0,
                                                                           "amplitude": 0.0}}], duration=3.0), "ndi")
         assert set(r0.signals) == set(ref.signals)
         for name, v in ref.signals.items():
@@ -172,11 +178,9 @@ def test_aileron_command_dropout_p1_holds_the_last_command_and_p0_is_no_fault():
 
 @pytest.mark.jsbsim
 def test_q_measurement_delay_shifts_the_measured_q_by_the_delay_and_leaves_the_truth():
-    from aftc_flight.flight import runner
-
     sc = _scen([{"channel": "q", "mode": "delay", "shape": {"type": "step", "start_s": 1.0, "amplitude_s": 0.1}}],
                duration=3.0)
-    r = runner.run(sc, "ndi")
+    r = _run(sc, "ndi")
     assert r.status == "ok", r.message
     n, k0 = round(0.1 / DT), round(1.0 / DT)
     q, tq = r.signals["q_dps"], r.signals["true_q_dps"]
@@ -191,20 +195,18 @@ def test_q_measurement_delay_shifts_the_measured_q_by_the_delay_and_leaves_the_t
 
 @pytest.mark.jsbsim
 def test_measurement_dropout_is_deterministic_for_a_seed_and_reaches_the_filtered_acceleration():
-    from aftc_flight.flight import runner
-
     f = [{"channel": "q", "mode": "dropout", "shape": {"type": "step", "start_s": 0.5, "amplitude": 0.5}}]
     noise = {"q_dps": 0.3}
-    a = runner.run(_scen(f, duration=2.0, noise=noise, accel="filtered_gyro"), "ndi")
-    b = runner.run(_scen(f, duration=2.0, noise=noise, accel="filtered_gyro"), "ndi")
-    c = runner.run(_scen(f, duration=2.0, noise=noise, accel="filtered_gyro", seed=4), "ndi")
+    a = _run(_scen(f, duration=2.0, noise=noise, accel="filtered_gyro"), "ndi")
+    b = _run(_scen(f, duration=2.0, noise=noise, accel="filtered_gyro"), "ndi")
+    c = _run(_scen(f, duration=2.0, noise=noise, accel="filtered_gyro", seed=4), "ndi")
     for name in a.signals:
         assert np.array_equal(a.signals[name], b.signals[name], equal_nan=True), name
     held = lambda r: np.diff(r.signals["q_dps"]) == 0.0  # noisy q: repeats only when a sample is lost
     k0 = round(0.5 / DT)
     assert not held(a)[:k0 - 1].any() and 0.35 < held(a)[k0:].mean() < 0.65
     assert not np.array_equal(held(a), held(c))
-    ref = runner.run(_scen([], duration=2.0, noise=noise, accel="filtered_gyro"), "ndi")
+    ref = _run(_scen([], duration=2.0, noise=noise, accel="filtered_gyro"), "ndi")
     assert np.array_equal(a.signals["qdot_dps2"][:k0], ref.signals["qdot_dps2"][:k0])
     assert not np.array_equal(a.signals["qdot_dps2"], ref.signals["qdot_dps2"])
 
@@ -234,14 +236,12 @@ class _Injector:
 
 @pytest.mark.jsbsim
 def test_runtime_link_injections_fly_and_clear():
-    from aftc_flight.flight import runner
-
     t0, t1 = 1.0, 2.0
     k0, k1, n = round(t0 / DT), round(t1 / DT), round(0.2 / DT)
     inj = _Injector([(t0, InjectedFault("rudder", "delay", 0.2)), (t0, InjectedFault("q", "dropout", 1.0)),
                      (t1, InjectedFault(None, "clear", clear=True)),
                      (t1, InjectedFault("aileron", "delay", 0.001))])
-    r = runner.run(_scen([], duration=3.0), "ndi", sinks=[inj])
+    r = _run(_scen([], duration=3.0), "ndi", sinks=[inj])
     assert r.status == "ok", r.message
     cmd, pos = _arrays(r, "surf_cmd_{}_deg"), _arrays(r, "surf_pos_{}_deg")
     rx = _delayed(cmd, [4, 5], k0, n)
@@ -278,7 +278,8 @@ def test_shipped_link_scenarios_validate_and_pass_the_preflight_hook():
     from aftc_flight.flight import runner
     from aftc_flight.scenario import load_scenario
 
-    paths = [ROOT / "scenarios/realistic/rudder_command_delay.yaml", ROOT / "scenarios/realistic/q_sensor_dropout.yaml"]
+    paths = [ROOT / "scenarios/realistic" / f for f in
+             ("rudder_command_delay.yaml", "q_sensor_dropout.yaml", "aileron_command_dropout.yaml")]
     assert cli.main(["validate", *map(str, paths)]) == 0
     for p in paths:
         sc = load_scenario(str(p))
@@ -327,13 +328,11 @@ def test_measurement_link_carries_the_faulted_sensor_output_and_records_its_erro
 
 @pytest.mark.jsbsim
 def test_overlapping_command_links_act_in_list_order_per_surface():
-    from aftc_flight.flight import runner
-
     k0, k1, n = round(1.0 / DT), round(1.5 / DT), round(0.1 / DT)
     sc = _scen([{"channel": "rudder", "mode": "delay", "shape": {"type": "step", "start_s": 1.0, "amplitude_s": 0.1}},
                 {"channel": "rudder_left", "mode": "dropout", "shape": {"type": "step", "start_s": 1.5, "amplitude": 1.0}}],
                duration=3.0)
-    r = runner.run(sc, "ndi")
+    r = _run(sc, "ndi")
     assert r.status == "ok", r.message
     cmd, pos = _arrays(r, "surf_cmd_{}_deg"), _arrays(r, "surf_pos_{}_deg")
     rx = _delayed(cmd, [4, 5], k0, n)
@@ -346,11 +345,10 @@ def test_shipped_rudder_command_delay_is_detected_by_the_active_ftc_nnas():
     """The NNAS sees the residual of a surface that no longer follows its onboard actuator model: the
     0.2 s rudder command delay raises the rudder alarm (the compensation of it is not stabilising:
     see the scenario's comment)."""
-    from aftc_flight.flight import runner
     from aftc_flight.scenario import load_scenario
 
     sc = load_scenario(str(ROOT / "scenarios/realistic/rudder_command_delay.yaml"))
-    r = runner.run(sc.model_copy(update={"duration_s": 12.0}), "active-ftc")
+    r = _run(sc.model_copy(update={"duration_s": 12.0}), "active-ftc")
     det = r.metrics["detection"]["rudder"]
     assert det["delay_s"] is not None and 0.0 <= det["delay_s"] <= 0.5, det
     t = r.time_s
@@ -382,12 +380,10 @@ def test_compiled_loop_flies_link_faults_like_the_python_runner_or_declines_them
     """Guard for the engine dispatch: the compiled loop (aftc_flight.fast) must either decline a
     link-fault scenario (covers() gives a reason) or give the reference's numbers."""
     loop = pytest.importorskip("aftc_flight.fast.loop")
-    from aftc_flight.flight import runner
-
     sc = _scen([fault], duration=2.5)
     if loop.covers(sc, "ndi") is not None:
         return
-    ref, fast = runner.run(sc, "ndi"), loop.run(sc, "ndi")
+    ref, fast = _run(sc, "ndi"), loop.run(sc, "ndi")
     assert (fast.status, fast.time_s.size) == (ref.status, ref.time_s.size)
     for name, v in ref.signals.items():
         assert np.allclose(fast.signals[name], v, rtol=0, atol=1e-6, equal_nan=True), name
