@@ -43,8 +43,13 @@ Everything data-independent is precomputed: per link, the index of the sent samp
 at each step (a pure function of the shapes and the draws), so the per-step work is one history write
 and one indexed read per faulted link.
 
-The seed (2018 dissertation) has no link faults; they are an extension of its fault list (ch. 3
-treats additive actuator and sensor faults, (3.1)–(3.2)); nothing here is one of its equations.
+The seed (2018 dissertation) names these causes — "interruptions in communication between the
+actuator/sensor and the control unit" and "denial of service for a period of time due to processor
+speed and network bandwidth" (ch. 1, Fig. 1.1 list; again in sec. 4.5 among the actuator faults its
+compensation is said to remove) — but models every fault as an additive signal ((3.1)–(3.2)) and gives
+no equation for a delay or a dropout; nothing here is one of its equations. Flying them tests the
+claim: the NNAS sees the mismatch as an actuator fault, and its additive compensation of a delayed or
+held command is itself late (see the realistic link-fault scenarios' measured comments).
 """
 
 from __future__ import annotations
