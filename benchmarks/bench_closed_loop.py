@@ -44,30 +44,41 @@ ROOT = Path(__file__).resolve().parents[1]
 SCENARIO = ROOT / "scenarios" / "paper" / "aileron_triangle.yaml"
 
 
-def bare(n: int, dt: float) -> float:
-    """Steps per second of bare FGFDMExec.run() on the trimmed aircraft."""
+def bare(n: int, dt: float, block: int) -> tuple[float, float, float]:
+    """(wall, CPU, median-window) steps per second of bare FGFDMExec.run() on the trimmed aircraft;
+    the last is the median over windows of ``block`` steps (robust to other processes' bursts)."""
     io = JSBSimIO.create(dt)
     io.start(41.0, 300.0, 0.0, 0.69, -1.39, True)
     run = io.fdm.run
-    t0 = time.perf_counter()
-    for _ in range(n):
-        run()
-    return n / (time.perf_counter() - t0)
+    pc = time.perf_counter
+    windows = []
+    t0, c0 = pc(), time.process_time()
+    for _ in range(n // block):
+        w0 = pc()
+        for _ in range(block):
+            run()
+        windows.append(pc() - w0)
+    wall, cpu = pc() - t0, time.process_time() - c0
+    m = (n // block) * block
+    return m / wall, m / cpu, block / statistics.median(windows)
 
 
-def timed(fn, sc, ctrl: str) -> tuple[float, float, str, int]:
-    """(loop steps/s, whole-run steps/s, status, steps) of one run."""
+def timed(fn, sc, ctrl: str) -> tuple[float, float, float, float, str, int]:
+    """(loop steps/s wall, loop steps/s CPU, median-window steps/s, whole-run steps/s wall, status,
+    steps) of one run; windows are the 0.1 s of flight between two ``progress`` calls."""
     marks = []
 
     def progress(t_s: float) -> None:
-        marks.append((time.perf_counter(), t_s))
+        marks.append((time.perf_counter(), time.process_time(), t_s))
 
     t0 = time.perf_counter()
     r = fn(sc, ctrl, seed=1, progress=progress)
     wall = time.perf_counter() - t0
-    (w0, t_first), (w1, t_last) = marks[0], marks[-1]
+    (w0, c0, t_first), (w1, c1, t_last) = marks[0], marks[-1]
     steps_between = round((t_last - t_first) / float(sc.dt_s))
-    return steps_between / (w1 - w0), r.time_s.size / wall, r.status, r.time_s.size
+    win = [(b[0] - a[0]) / round((b[2] - a[2]) / float(sc.dt_s)) for a, b in zip(marks, marks[1:])]
+    return (steps_between / (w1 - w0), steps_between / (c1 - c0), 1.0 / statistics.median(win),
+            r.time_s.size / wall, r.status, r.time_s.size)
 
 
 _COMPILE_SNIPPET = r"""
@@ -158,18 +169,28 @@ def main() -> None:
     if not a.no_compile:
         cold, warm = compile_times(ctrl)
     loop.run(sc.model_copy(update={"duration_s": 0.5}), ctrl, seed=1)  # load the kernels in this process
-    rb, cl, cr, pl, pr, st = [], [], [], [], [], set()
+    block = max(1, round(0.1 / dt))
+    rb, rbc, rbm, cl, clc, clm, cr, pl, plc, plm, pr, st = [], [], [], [], [], [], [], [], [], [], [], set()
     for _ in range(a.repeat):
-        rb.append(bare(n, dt))
-        c_loop, c_run, s1, steps = timed(loop.run, sc, ctrl)
-        p_loop, p_run, s2, _ = timed(runner.run, sc, ctrl)
+        bw, bc, bm = bare(n, dt, block)
+        rb.append(bw)
+        rbc.append(bc)
+        rbm.append(bm)
+        c_loop, c_cpu, c_med, c_run, s1, steps = timed(loop.run, sc, ctrl)
+        p_loop, p_cpu, p_med, p_run, s2, _ = timed(runner.run, sc, ctrl)
         cl.append(c_loop)
+        clc.append(c_cpu)
+        clm.append(c_med)
         cr.append(c_run)
         pl.append(p_loop)
+        plc.append(p_cpu)
+        plm.append(p_med)
         pr.append(p_run)
         st.add((s1, s2))
     med = statistics.median
     b, c, cw, p, pw = med(rb), med(cl), med(cr), med(pl), med(pr)
+    bc, cc, pc = med(rbc), med(clc), med(plc)
+    bm, cm, pm = med(rbm), med(clm), med(plm)
     print(f"scenario        : {SCENARIO.relative_to(ROOT)} ({sc.duration_s:g} s, {steps} steps, dt {dt:.6f} s), "
           f"controller {ctrl}, statuses (compiled, python) {sorted(st)}")
     print(f"load average    : {' '.join(f'{x:.2f}' for x in os.getloadavg())} (2 cores, shared); medians of {a.repeat}")
@@ -180,6 +201,12 @@ def main() -> None:
     print(f"ratio python/bare   : {p / b:6.3f}  (whole run {pw / b:.3f})")
     print(f"speed-up compiled/python: {c / p:6.1f} x (whole run {cw / pw:.1f} x); "
           f"real-time factor compiled {c * dt:.0f} x")
+    print(f"CPU time (process_time, not inflated by other processes' scheduling): bare {1e6 / bc:.1f}, "
+          f"compiled {1e6 / cc:.1f}, python {1e6 / pc:.1f} us/step; ratio compiled/bare {cc / bc:.3f}, "
+          f"python/bare {pc / bc:.3f}")
+    print(f"median 0.1-s window (robust to other processes' bursts): bare {1e6 / bm:.1f}, compiled "
+          f"{1e6 / cm:.1f}, python {1e6 / pm:.1f} us/step; ratio compiled/bare {cm / bm:.3f}, "
+          f"python/bare {pm / bm:.3f}")
     if not a.no_compile:
         print(f"compile (empty numba cache, excluded above): {cold:.1f} s; first call with a warm cache: "
               f"{warm:.2f} s")

@@ -268,7 +268,9 @@ def run(scenario, controller: str, *, seed: int | None = None, sinks: Sequence =
              "cmd": np.zeros(L.N_CMD), "out": np.zeros(L.N_OUT), "ip": ip, "ist": ist,
              "wr": np.zeros(K.N_WR), "evb": np.zeros(1 + 2 * len(injector.items)), "fi": fi,
              "dt": np.array([dt]), "scr": np.zeros(K.N_SCR), "sfi": sfi, "serr": np.zeros(9),
-             "slink": slink, "clink": clink}
+             "slink": slink, "clink": clink, "dims": np.array([float(n_draw), float(n_t)]),
+             "noise": noise, "plan": _plan_table(plan), "fdat": fdat,
+             "rec": np.zeros((n_steps + 1) * K.N_REC)}
     ftc_events = None
     if kind == 1:
         from .ndi_kernel import pack_ndi
@@ -287,8 +289,7 @@ def run(scenario, controller: str, *, seed: int | None = None, sinks: Sequence =
     wr = K.workspace_part(w, "wr")
     evb = K.workspace_part(w, "evb")
     tr = K.workspace_part(w, "tr")
-    tab = _plan_table(plan)
-    rec = np.empty((n_steps + 1, K.N_REC))
+    rec = K.workspace_part(w, "rec").reshape((n_steps + 1, K.N_REC))  # a view: the kernels write it
 
     for s in sinks:
         s.start(meta)
@@ -329,12 +330,12 @@ def run(scenario, controller: str, *, seed: int | None = None, sinks: Sequence =
         # -- one numba call: truth (after the previous frame), checks, sensors, guidance, controller,
         #    faults, record row k --
         if kind:
-            code = step_kernel(k, ok, w, noise, tab, fdat, rec)
+            code = step_kernel(k, ok, w)
         else:
-            code = pre(k, ok, w, noise, tab, fdat)
+            code = pre(k, ok, w)
             if code == 0:
                 o = _python_controller_step(ctrl, meas, plan.at(k), out)
-                code = post(k, w, tab, fdat, rec)
+                code = post(k, w)
                 r = rec[k]
                 d = o.diagnostics
                 for key, j in diag_cols:

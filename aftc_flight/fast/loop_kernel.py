@@ -409,9 +409,14 @@ from .ndi_kernel import ndi_step  # noqa: E402  (after the loop pieces it compos
 #: (offset, length) of each part at ``W[2 i], W[2 i + 1]``; the ``fi`` part is (n_faults × FI_COLS)
 #: row-major; ``C0``..``C5`` are the controller kernel's arrays (NDI: P, S; active FTC: its own).
 WORK_PARTS = ("raw", "pc", "tr", "sp", "ss", "meas", "cmd", "out", "ip", "ist", "wr", "evb", "fi", "dt",
-              "scr", "sfi", "serr", "slink", "clink", "c0", "c1", "c2", "c3", "c4", "c5")
+              "scr", "sfi", "serr", "slink", "clink", "dims", "noise", "plan", "fdat", "rec",
+              "c0", "c1", "c2", "c3", "c4", "c5")
 (H_RAW, H_PC, H_TR, H_SP, H_SS, H_MEAS, H_CMD, H_OUT, H_IP, H_IST, H_WR, H_EVB, H_FI, H_DT, H_SCR,
- H_SFI, H_SERR, H_SLINK, H_CLINK, H_C0, H_C1, H_C2, H_C3, H_C4, H_C5) = range(len(WORK_PARTS))
+ H_SFI, H_SERR, H_SLINK, H_CLINK, H_DIMS, H_NOISE, H_PLAN, H_FDAT, H_REC,
+ H_C0, H_C1, H_C2, H_C3, H_C4, H_C5) = range(len(WORK_PARTS))
+#: ``dims`` part: columns of the row-major 2-D parts ``noise`` (draws per measurement) and ``fdat``
+#: (steps + 1); ``plan`` has PLAN_COLS columns, ``rec`` N_REC
+D_NOISE, D_FDAT = 0, 1
 #: length of the ``scr`` part (scratch of one step; no meaning between steps)
 N_SCR = 7 * NS
 N_HEADER = 2 * len(WORK_PARTS)
@@ -457,6 +462,22 @@ def _sfi(w):
 
 
 @numba.njit(cache=True)
+def part2(w, h, ncols):
+    """Row-major 2-D view (rows × ``ncols``) of part ``h``."""
+    f = part(w, h)
+    if ncols == 0:
+        return f.reshape((0, 0))
+    return f.reshape((f.shape[0] // ncols, ncols))
+
+
+@numba.njit(cache=True)
+def _noise_row(w, k):
+    nd = int(part(w, H_DIMS)[D_NOISE])
+    f = part(w, H_NOISE)
+    return f[k * nd:(k + 1) * nd]
+
+
+@numba.njit(cache=True)
 def _load_cmd(k, plan, cmd):
     pk = plan[min(k, plan.shape[0] - 1)]
     for i in range(L.N_CMD):
@@ -464,16 +485,20 @@ def _load_cmd(k, plan, cmd):
 
 
 @numba.njit(cache=True)
-def _pre(k, ok, w, noise, plan, fdat):
+def _pre(k, ok, w):
+    fdat = part2(w, H_FDAT, int(part(w, H_DIMS)[D_FDAT]))
     code = pre_step(k > 0, ok, part(w, H_RAW), part(w, H_PC), part(w, H_TR), part(w, H_SP), part(w, H_SS),
-                    noise[k], part(w, H_MEAS), k, _sfi(w), fdat, part(w, H_SERR), part(w, H_SLINK))
+                    _noise_row(w, k), part(w, H_MEAS), k, _sfi(w), fdat, part(w, H_SERR), part(w, H_SLINK))
     if code == 0:
-        _load_cmd(k, plan, part(w, H_CMD))
+        _load_cmd(k, part2(w, H_PLAN, PLAN_COLS), part(w, H_CMD))
     return code
 
 
 @numba.njit(cache=True)
-def _post(k, kind, w, plan, fdat, rec):
+def _post(k, kind, w):
+    fdat = part2(w, H_FDAT, int(part(w, H_DIMS)[D_FDAT]))
+    plan = part2(w, H_PLAN, PLAN_COLS)
+    rec = part2(w, H_REC, N_REC)
     fi = _fi(w)
     return post_step(k, k * part(w, H_DT)[0], kind, part(w, H_TR), part(w, H_MEAS), plan, part(w, H_OUT),
                      part(w, H_IP), part(w, H_IST), fi, fdat[:fi.shape[0]], part(w, H_EVB), part(w, H_WR),
@@ -481,45 +506,45 @@ def _post(k, kind, w, plan, fdat, rec):
 
 
 @numba.njit(cache=True)
-def step_python_pre(k, ok, w, noise, plan, fdat):
+def step_python_pre(k, ok, w):
     """First half of a step whose controller runs in Python: truth (from the raw reads after a frame,
     ``k > 0``), status checks, measurement, command. Returns 0 or a ``STOP_*`` code."""
-    return _pre(k, ok, w, noise, plan, fdat)
+    return _pre(k, ok, w)
 
 
 @numba.njit(cache=True)
-def step_python_post(k, w, plan, fdat, rec):
+def step_python_post(k, w):
     """Second half of that step (the caller wrote ``out`` and writes the diagnostics into ``rec``)."""
-    return _post(k, 0, w, plan, fdat, rec)
+    return _post(k, 0, w)
 
 
 @numba.njit(cache=True)
-def step_ndi(k, ok, w, noise, plan, fdat, rec):
+def step_ndi(k, ok, w):
     """One whole frame with the NDI kernel (:func:`~aftc_flight.fast.ndi_kernel.ndi_step`, seed
     eqs. (4.23)–(4.27)) between :func:`pre_step` and :func:`post_step`. Returns the codes."""
-    code = _pre(k, ok, w, noise, plan, fdat)
+    code = _pre(k, ok, w)
     if code != 0:
         return code
     ndi_step(part(w, H_C0), part(w, H_C1), part(w, H_MEAS), part(w, H_CMD), part(w, H_OUT))
-    return _post(k, 1, w, plan, fdat, rec)
+    return _post(k, 1, w)
 
 
 from .ftc_kernel import F_ANY, F_ERROR, active_ftc_step  # noqa: E402
 
 
 @numba.njit(cache=True)
-def step_ftc(k, ok, w, noise, plan, fdat, rec):
+def step_ftc(k, ok, w):
     """One whole frame with the active-FTC kernel (:func:`~aftc_flight.fast.ftc_kernel.active_ftc_step`:
     NDI (4.23)–(4.27), residual (4.20), NNAS (3.3)–(3.26), detection, Algorithm 1, compensation
     (4.29)); workspace parts ``c0..c4`` = ``Pn, Sn, Pf, Sf, flags``. Adds ``CODE_CTRL_EVENTS`` when
     the flags call for Events (or report an error)."""
-    code = _pre(k, ok, w, noise, plan, fdat)
+    code = _pre(k, ok, w)
     if code != 0:
         return code
     flags = part(w, H_C4)
     active_ftc_step(part(w, H_C0), part(w, H_C1), part(w, H_C2), part(w, H_C3), part(w, H_MEAS),
                     part(w, H_CMD), part(w, H_OUT), flags)
-    code = _post(k, 2, w, plan, fdat, rec)
+    code = _post(k, 2, w)
     if flags[F_ANY] != 0.0 or flags[F_ERROR] != 0.0:
         code |= CODE_CTRL_EVENTS
     return code
