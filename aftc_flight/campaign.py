@@ -205,6 +205,7 @@ class RunSpec:
     stop_path: str  # the run stops (or is skipped) once this file exists
     timeseries_path: str | None = None  # write the time series CSV here (in the worker)
     timeseries_rel: str | None = None  # that path relative to the campaign directory (for the record)
+    engine: str = "auto"  # "auto" (the runner's default), "compiled" or "python"
 
 
 class _StopFile:
@@ -252,7 +253,8 @@ def run_one(spec: RunSpec) -> dict[str, Any]:
     t0 = time.perf_counter()
     try:
         runner = plants.load_runner(sc.plant)
-        result = runner.run(sc, spec.controller, seed=spec.seed, sinks=(), should_stop=stop, progress=None)
+        result = runner.run(sc, spec.controller, seed=spec.seed, sinks=(), should_stop=stop, progress=None,
+                            **({} if spec.engine == "auto" else {"engine": spec.engine}))
     except KeyboardInterrupt:  # a second signal in the synchronous (W = 1) mode
         return _record(spec, STATUS_INTERRUPTED, "interrupted (second signal)",
                        wall_time_s=round(time.perf_counter() - t0, 3))
@@ -279,7 +281,8 @@ def run_one(spec: RunSpec) -> dict[str, Any]:
         ts = spec.timeseries_rel
     return _record(spec, status, message, status_time_s=json_ready(status_t),
                    sim_time_s=json_ready(result.sim_time_s), steps=int(len(result.time_s)), fault_free_s=free_s,
-                   fault_free_basis=basis, metrics=metrics, timeseries=ts, wall_time_s=round(wall, 3))
+                   fault_free_basis=basis, metrics=metrics, timeseries=ts, wall_time_s=round(wall, 3),
+                   engine=getattr(result, "engine", "python"))
 
 
 def _worker_init() -> None:

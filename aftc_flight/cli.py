@@ -185,6 +185,7 @@ def fly(
     argv: Sequence[str] = (),
     truncated_from_s: float | None = None,
     fail_on: Sequence[str] = (STATUS_DIVERGED, STATUS_CRASHED, STATUS_ERROR),
+    engine: str = "auto",
 ) -> tuple[int, dict[str, Any]]:
     """Run ``controllers`` one after the other on ``scenario`` and write the run directory.
 
@@ -223,6 +224,7 @@ def fly(
         "out_dir": str(out_dir),
         "argv": list(argv),
         "python": platform.python_version(),
+        "engine": {},
         "wall_time_s": {},
     }
     entries: dict[str, dict[str, Any]] = {}
@@ -263,7 +265,8 @@ def fly(
         bar = _Progress(scenario.duration_s, ctrl, quiet)
         t0 = time.perf_counter()
         try:
-            result = runner.run(scenario, ctrl, seed=seed, sinks=sinks, should_stop=stop.is_set, progress=bar)
+            result = runner.run(scenario, ctrl, seed=seed, sinks=sinks, should_stop=stop.is_set, progress=bar,
+                                **engine_kwargs(engine))
         except KeyboardInterrupt:
             interrupted = True
             result = salvage.salvage(scenario_name=scenario.name, plant=scenario.plant, controller=ctrl,
@@ -291,6 +294,7 @@ def fly(
                 rows = write_timeseries_csv(out_dir / ts_file, result, scenario.outputs.decimation)
             entries[ctrl] = controller_entry(result, ts_file, rows, salvage.meta)
             run_info["wall_time_s"][ctrl] = round(wall, 3)
+            run_info["engine"][ctrl] = getattr(result, "engine", "python")
             if salvage.meta is not None:
                 thresholds[ctrl] = dict(salvage.meta.thresholds)
                 fdi_channels[ctrl] = tuple(salvage.meta.fdi_channels)
@@ -400,7 +404,8 @@ def _cmd_fly(args: argparse.Namespace, controllers: list[str], argv: Sequence[st
         try:
             code, _ = fly(scenario, args.scenario, controllers, out_dir=out_dir, seed=seed, quiet=args.quiet,
                           plots=not args.no_plots, stop=stop, extra_sinks=_sinks_factory(args, out_dir, scenario),
-                          argv=argv, truncated_from_s=args._truncated_from_s, fail_on=fail_on)
+                          argv=argv, truncated_from_s=args._truncated_from_s, fail_on=fail_on,
+                          engine=args.engine)
         except _RunnerMissing as exc:
             print(str(exc), file=sys.stderr)
             return EXIT_ABNORMAL
@@ -517,7 +522,7 @@ def cmd_campaign(args: argparse.Namespace, argv: Sequence[str]) -> int:
                 if args.keep_timeseries:
                     rel = f"timeseries/{sc.name}/seed-{seed}/{timeseries_name(ctrl)}"
                     ts_path = str(out_dir / rel)
-                specs.append(cp.RunSpec(len(specs), sc, seed, ctrl, stop_path, ts_path, rel))
+                specs.append(cp.RunSpec(len(specs), sc, seed, ctrl, stop_path, ts_path, rel, args.engine))
     records: dict[int, dict[str, Any]] = {}
     run_info: dict[str, Any] = {
         "started_utc": datetime.now(timezone.utc).isoformat(timespec="seconds"),
@@ -795,6 +800,18 @@ def _version() -> str:
         return "unknown"
 
 
+#: ``--engine`` choices: ``auto`` = the runner's default (compiled kernels where they cover the run,
+#: else the Python reference), ``compiled`` (the same, named), ``python`` (always the reference).
+ENGINES = ("auto", "compiled", "python")
+ENGINE_HELP = ("auto (default): compiled numba kernels where they cover the run, else the Python reference; "
+               "python: always the reference implementation")
+
+
+def engine_kwargs(engine: str) -> dict[str, str]:
+    """Keyword arguments for a runner's ``run``: none for ``auto`` (the runner's own default)."""
+    return {} if engine == "auto" else {"engine": engine}
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser (telemetry options added when the telemetry package provides them)."""
     p = _Parser(prog="aftc-flight", description="Fly fault-injection scenarios with active fault-tolerant control.")
@@ -811,6 +828,7 @@ def build_parser() -> argparse.ArgumentParser:
         sp.add_argument("--force", action="store_true", help="replace the results already in --out DIR")
         sp.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
         sp.add_argument("--quiet", "-q", action="store_true", help="no progress bar, no table")
+        sp.add_argument("--engine", choices=ENGINES, default="auto", help=ENGINE_HELP)
         if add_tele is not None:
             add_tele(sp)
 
@@ -837,6 +855,7 @@ def build_parser() -> argparse.ArgumentParser:
                     help="also write each run's time series CSV under DIR/timeseries/")
     ca.add_argument("--force", action="store_true", help="replace the campaign.json already in --out DIR")
     ca.add_argument("--quiet", "-q", action="store_true", help="no progress bar, no table")
+    ca.add_argument("--engine", choices=ENGINES, default="auto", help=ENGINE_HELP)
     ca.set_defaults(func=cmd_campaign)
     v = sub.add_parser("validate", help="check scenario files")
     v.add_argument("scenarios", nargs="+", metavar="SCENARIO", help="files, or directories (every *.yaml below)")

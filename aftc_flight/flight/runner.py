@@ -128,11 +128,40 @@ class _Loop:
     faults: FaultInjector
 
 
+#: ``engine`` values of :func:`run`
+ENGINES = ("auto", "compiled", "python")
+
+
+def compiled_fallback_reason(scenario, controller: str, sinks: Sequence = ()) -> str | None:
+    """Why the compiled loop (:mod:`aftc_flight.fast.loop`) would not fly this run (None: it does)."""
+    try:
+        from ..fast import loop as fast_loop
+    except ImportError as exc:  # numba missing or broken: the reference flies
+        return f"compiled loop unavailable ({exc})"
+    return fast_loop.covers(scenario, controller, sinks)
+
+
 def run(scenario, controller: str, *, seed: int | None = None, sinks: Sequence = (),
         should_stop: Callable[[], bool] = lambda: False, progress: Callable[[float], None] | None = None,
-        fdm=None) -> RunResult:
+        fdm=None, engine: str = "auto") -> RunResult:
     """Fly ``scenario`` with ``controller`` (see module docstring). ``fdm``: an optional caller-owned
-    FGFDMExec already loaded with the wvu_yf22 model (plug-in use)."""
+    FGFDMExec already loaded with the wvu_yf22 model (plug-in use).
+
+    ``engine``: ``"auto"`` or ``"compiled"`` fly through the compiled loop
+    (:func:`aftc_flight.fast.loop.run`, the same numbers to rounding, ``RunResult.engine ==
+    "compiled"``) whenever :func:`aftc_flight.fast.loop.covers` accepts the run, else through this
+    reference loop, with the reason in ``RunMeta.extra["engine_fallback"]``; ``"python"`` always
+    flies this loop.
+    """
+    if engine not in ENGINES:
+        raise ValueError(f"engine must be one of {', '.join(ENGINES)}, got {engine!r}")
+    fallback = None
+    if engine != "python":
+        fallback = compiled_fallback_reason(scenario, controller, sinks)
+        if fallback is None:
+            from ..fast import loop as fast_loop
+            return fast_loop.run(scenario, controller, seed=seed, sinks=sinks, should_stop=should_stop,
+                                 progress=progress, fdm=fdm)
     wall0 = time.perf_counter()
     seed = scenario.seed if seed is None else int(seed)
     dt = float(scenario.dt_s)
@@ -194,7 +223,8 @@ def run(scenario, controller: str, *, seed: int | None = None, sinks: Sequence =
                    fdi_channels=CHANNELS if controller == "active-ftc" else (),
                    thresholds=thresholds_deg if controller == "active-ftc" else {},
                    extra={"seed": seed, "controller_class": type(ctrl).__name__,
-                          "runtime_sensor_channels": FAULT_CHANNELS})
+                          "runtime_sensor_channels": FAULT_CHANNELS,
+                          **({"engine_fallback": fallback} if fallback else {})})
     for s in sinks:
         s.start(meta)
     pollers = [s for s in sinks if hasattr(s, "poll_injections")]
