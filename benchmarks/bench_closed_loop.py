@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import argparse
 import collections
+import inspect
 import os
 import statistics
 import subprocess
@@ -42,6 +43,13 @@ from aftc_flight.scenario.model import load_scenario
 
 ROOT = Path(__file__).resolve().parents[1]
 SCENARIO = ROOT / "scenarios" / "paper" / "aileron_triangle.yaml"
+
+
+def reference_run(sc, ctrl, **kw):
+    """The Python reference loop (``engine="python"`` once runner.run dispatches to the compiled loop)."""
+    if "engine" in inspect.signature(runner.run).parameters:
+        kw["engine"] = "python"
+    return runner.run(sc, ctrl, **kw)
 
 
 def bare(n: int, dt: float, block: int) -> tuple[float, float, float]:
@@ -138,7 +146,7 @@ def breakdown(sc, ctrl: str) -> None:
         setattr(cls, name, w)
     try:
         t0 = time.perf_counter()
-        r = runner.run(sc, ctrl, seed=1)
+        r = reference_run(sc, ctrl, seed=1)
         wall = time.perf_counter() - t0
     finally:
         for cls, name, f in saved:
@@ -177,7 +185,7 @@ def main() -> None:
         rbc.append(bc)
         rbm.append(bm)
         c_loop, c_cpu, c_med, c_run, s1, steps = timed(loop.run, sc, ctrl)
-        p_loop, p_cpu, p_med, p_run, s2, _ = timed(runner.run, sc, ctrl)
+        p_loop, p_cpu, p_med, p_run, s2, _ = timed(reference_run, sc, ctrl)
         cl.append(c_loop)
         clc.append(c_cpu)
         clm.append(c_med)

@@ -8,6 +8,7 @@ minute including the kernels' first compile.
 
 from __future__ import annotations
 
+import inspect
 import math
 from pathlib import Path
 
@@ -22,6 +23,12 @@ from aftc_flight.scenario.model import load_scenario, validate_scenario
 
 ROOT = Path(__file__).resolve().parents[2]
 pytestmark = pytest.mark.jsbsim
+#: the reference loop, whether or not runner.run dispatches to the compiled loop by default
+_REF_KW = {"engine": "python"} if "engine" in inspect.signature(runner.run).parameters else {}
+
+
+def _ref(sc, controller, **kw):
+    return runner.run(sc, controller, **kw, **_REF_KW)
 
 
 def _sc(rel: str, duration_s: float, **update):
@@ -102,7 +109,7 @@ def _py_ctrl(sc, controller):
 def test_paper_aileron_equals_reference(controller):
     sc = _sc("paper/aileron_triangle.yaml", 14.0)  # the triangle fault is active from 10 s
     ref_sink, fast_sink = _Capture(), _Capture()
-    ref = runner.run(sc, controller, seed=1, sinks=[ref_sink])
+    ref = _ref(sc, controller, seed=1, sinks=[ref_sink])
     fast = loop.run(sc, controller, seed=1, sinks=[fast_sink], python_controller=_py_ctrl(sc, controller))
     worst = _assert_same(ref, fast)
     assert worst == 0.0 or worst <= 1e-9
@@ -121,7 +128,7 @@ def test_paper_aileron_equals_reference(controller):
 def test_realistic_turbulent_filtered_derivative_equals_reference():
     sc = _sc("realistic/aileron_bias_step.yaml", 13.0)  # noise, Dryden, filtered gyro, 20 % model error
     assert sc.sensors.angular_accel == "filtered_gyro" and sc.environment.turbulence == "moderate"
-    ref = runner.run(sc, "active-ftc", seed=3)
+    ref = _ref(sc, "active-ftc", seed=3)
     fast = loop.run(sc, "active-ftc", seed=3, python_controller=_py_ctrl(sc, "active-ftc"))
     _assert_same(ref, fast)
     assert any(e.kind == "detection" for e in ref.events)
@@ -129,7 +136,7 @@ def test_realistic_turbulent_filtered_derivative_equals_reference():
 
 def test_right_aileron_stuck_reallocation_events_equal():
     sc = _sc("realistic/aileron_right_stuck.yaml", 13.5)
-    ref = runner.run(sc, "active-ftc", seed=7)
+    ref = _ref(sc, "active-ftc", seed=7)
     fast = loop.run(sc, "active-ftc", seed=7, python_controller=_py_ctrl(sc, "active-ftc"))
     _assert_same(ref, fast)
     kinds = [e.kind for e in fast.events]
@@ -138,7 +145,7 @@ def test_right_aileron_stuck_reallocation_events_equal():
 
 def test_ndi_loss_of_control_same_status_at_the_same_step():
     sc = _sc("paper/aileron_triangle.yaml", 18.0)
-    ref = runner.run(sc, "ndi", seed=1)
+    ref = _ref(sc, "ndi", seed=1)
     fast = loop.run(sc, "ndi", seed=1)
     assert ref.status == "diverged" and "loss of control" in ref.message
     _assert_same(ref, fast)
@@ -149,7 +156,7 @@ def test_ndi_loss_of_control_same_status_at_the_same_step():
                                  "realistic/aileron_intermittent.yaml", "realistic/rudder_loe.yaml"])
 def test_other_fault_modes_equal_reference_with_ndi(rel):
     sc = _sc(rel, 14.0)
-    ref = runner.run(sc, "ndi", seed=2)
+    ref = _ref(sc, "ndi", seed=2)
     fast = loop.run(sc, "ndi", seed=2)
     _assert_same(ref, fast)
     assert any(e.kind == "fault_onset" for e in fast.events)
@@ -170,7 +177,7 @@ def test_nonfinite_controller_output_diverges_like_the_reference(monkeypatch):
 
     monkeypatch.setitem(controllers.CONTROLLERS, "ndi", NaNAfterOneSecond)
     sc = _sc("paper/aileron_triangle.yaml", 3.0)
-    ref = runner.run(sc, "ndi", seed=1)
+    ref = _ref(sc, "ndi", seed=1)
     fast = loop.run(sc, "ndi", seed=1, python_controller=True)
     assert ref.status == "diverged" and ref.message == "non-finite controller output"
     _assert_same(ref, fast)
@@ -196,7 +203,7 @@ def test_sensor_faults_of_every_mode_equal_reference():
     ]
     sc = validate_scenario(data)
     for controller in ("ndi", "active-ftc"):
-        ref = runner.run(sc, controller, seed=4)
+        ref = _ref(sc, controller, seed=4)
         fast = loop.run(sc, controller, seed=4, python_controller=_py_ctrl(sc, controller))
         _assert_same(ref, fast)
         for c in ("p_dps", "q_dps", "r_dps", "alpha_deg", "beta_deg", "phi_deg", "theta_deg", "vt_mps"):
@@ -208,7 +215,7 @@ def test_sensor_faults_of_every_mode_equal_reference():
                                             ("realistic/aileron_command_dropout.yaml", "ndi")])
 def test_link_faults_equal_reference(rel, controller):
     sc = _sc(rel, 12.5)  # the links open at 10 s
-    ref = runner.run(sc, controller, seed=2)
+    ref = _ref(sc, controller, seed=2)
     fast = loop.run(sc, controller, seed=2, python_controller=_py_ctrl(sc, controller))
     _assert_same(ref, fast)
     assert any(e.kind == "fault_onset" for e in ref.events) or "sensor" in rel
@@ -263,7 +270,7 @@ def test_covers_reasons():
                                 "shape": {"type": "step", "start_s": 0.5, "amplitude_s": 0.001}}])
     s2 = validate_scenario(short)
     assert "unsupported" in loop.covers(s2, "ndi")
-    r, ref = loop.run(s2, "ndi"), runner.run(s2, "ndi")
+    r, ref = loop.run(s2, "ndi"), _ref(s2, "ndi")
     assert r.status == ref.status == "error" and r.message == ref.message and r.engine == "compiled"
     ok = dict(data, faults=[{"channel": "aileron", "mode": "delay",
                              "shape": {"type": "step", "start_s": 0.5, "amplitude_s": 0.05}}])
@@ -304,7 +311,7 @@ def test_crash_is_the_same_status_at_the_same_step():
     data["faults"] = [{"channel": "elevator", "mode": "bias",
                        "shape": {"type": "step", "start_s": 0.5, "amplitude_deg": 5.0}}]
     sc = validate_scenario(data)
-    ref = runner.run(sc, "ndi", seed=1)
+    ref = _ref(sc, "ndi", seed=1)
     fast = loop.run(sc, "ndi", seed=1)
     assert ref.status == "crashed" and "reached the ground" in ref.message
     _assert_same(ref, fast)
@@ -324,7 +331,7 @@ def test_plug_in_on_a_users_fgfdmexec():
         assert fdm.load_model("wvu_yf22")
         fdms.append(fdm)
     sc = _sc("paper/aileron_triangle.yaml", 11.0)
-    ref = runner.run(sc, "ndi", seed=3, fdm=fdms[0])
+    ref = _ref(sc, "ndi", seed=3, fdm=fdms[0])
     fast = loop.run(sc, "ndi", seed=3, fdm=fdms[1])
     _assert_same(ref, fast)
     assert fdms[1]["simulation/sim-time-sec"] == pytest.approx(11.0, abs=0.02)
@@ -338,7 +345,7 @@ def test_interrupted_and_progress_like_the_reference():
         return lambda: calls.append(1) or len(calls) > 150
 
     prog_ref, prog_fast = [], []
-    ref = runner.run(sc, "ndi", seed=1, should_stop=stopper(), progress=prog_ref.append)
+    ref = _ref(sc, "ndi", seed=1, should_stop=stopper(), progress=prog_ref.append)
     fast = loop.run(sc, "ndi", seed=1, should_stop=stopper(), progress=prog_fast.append)
     assert ref.status == "interrupted" and ref.time_s.size == 151
     _assert_same(ref, fast)
