@@ -87,11 +87,16 @@ def pack_onboard(model) -> np.ndarray:
         raise ValueError(f"compiled onboard model needs {N_SURF} surfaces, got {np.shape(inner._g_per_pa)[1]}")
     d = inner.data
     p = np.zeros(N_PMODEL)
-    p[PM_DMDX:PM_DMDX + 18] = np.asarray(inner._dm_dx_l, dtype=float).ravel()
-    p[PM_J:PM_J + 9] = np.asarray(inner._j_l, dtype=float).ravel()
-    p[PM_JINV:PM_JINV + 9] = np.asarray(inner._jinv_l, dtype=float).ravel()
+    try:  # the per-step tables the reference itself uses (same numbers, bit for bit)
+        dm_dx, j, jinv = inner._dm_dx_l, inner._j_l, inner._jinv_l
+        (sl, sy), (ul, uy) = inner._cl_cy_state_l, inner._cl_cy_surf_l
+    except AttributeError as e:
+        raise TypeError(f"pack_onboard: the onboard model's per-step tables changed ({e}); "
+                        "update aftc_flight/fast/onboard_kernel.py") from None
+    p[PM_DMDX:PM_DMDX + 18] = np.asarray(dm_dx, dtype=float).ravel()
+    p[PM_J:PM_J + 9] = np.asarray(j, dtype=float).ravel()
+    p[PM_JINV:PM_JINV + 9] = np.asarray(jinv, dtype=float).ravel()
     p[PM_GPA:PM_GPA + 18] = np.asarray(inner._g_per_pa, dtype=float).ravel()
-    (sl, sy), (ul, uy) = inner._cl_cy_state_l, inner._cl_cy_surf_l
     p[PM_CL_X:PM_CL_X + 6] = sl
     p[PM_CY_X:PM_CY_X + 6] = sy
     p[PM_CL_U:PM_CL_U + 6] = ul
