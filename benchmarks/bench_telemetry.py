@@ -235,6 +235,30 @@ class OutboundOnly:
         return self.inner.stats
 
 
+class ThreadTimed:
+    """Forwards to a sink and adds the main thread's CPU time of each call to ``acc[method]``."""
+
+    def __init__(self, inner, acc: dict) -> None:
+        self.inner, self.acc = inner, acc
+        for name in ("start", "step", "step_row", "step_block", "event", "finish", "poll_injections"):
+            if callable(getattr(inner, name, None)):
+                setattr(self, name, self._timed(name, getattr(inner, name)))
+
+    def _timed(self, name, fn):
+        acc = self.acc
+
+        def call(*args):
+            c0 = time.thread_time()
+            out = fn(*args)
+            acc[name] = acc.get(name, 0.0) + time.thread_time() - c0
+            return out
+        return call
+
+    @property
+    def stats(self):
+        return self.inner.stats
+
+
 def loop_mode(a) -> None:
     from aftc_flight.telemetry.mavlink_link import MavlinkSink
     from aftc_flight.telemetry.rerun_sink import RerunSink
@@ -289,32 +313,43 @@ def loop_mode(a) -> None:
             else:
                 print(f"compiled loop: does not cover the scenario with telemetry: {why}")
         if a.python or not loops:
+            import inspect
+
             from aftc_flight.flight import runner
 
+            # runner.run may dispatch to the compiled loop itself (engine="auto"): ask for the Python loop
+            py = {"engine": "python"} if "engine" in inspect.signature(runner.run).parameters else {}
             loops.append(("Python flight runner (sinks get step_row), paper aileron triangle, active-ftc",
                           lambda d, sinks: runner.run(base.model_copy(update={"duration_s": d}), "active-ftc",
-                                                      sinks=sinks), False))
+                                                      sinks=sinks, **py), False))
 
     for label, fly, outbound in loops:
         for d in durations:
             off, on, sent, size = [], [], {}, 0
             cpu = {"off": [], "on": []}
+            last_n = [1]
             with tempfile.TemporaryDirectory() as tmp:
                 def timed(sinks, kind=None):
                     t0, c0 = time.perf_counter(), time.process_time()
                     res = fly(d, sinks)
                     if res.status != "ok":
                         print(f"run ended {res.status}: {res.message}", file=sys.stderr)
+                    last_n[0] = len(res.time_s)
                     if kind:
                         cpu[kind].append((time.process_time() - c0) / len(res.time_s))
                     return len(res.time_s) / (time.perf_counter() - t0)
 
                 timed([])  # warm-up: imports, JSBSim load, compiled kernels
                 timed(telemetry(tmp, "warm", outbound))
+                in_loop: list[dict] = []  # per run: main-thread CPU per sink and method, per step
                 for k in range(a.repeats):
                     off.append(timed([], "off"))
-                    sinks = telemetry(tmp, k, outbound)
+                    accs = ({}, {})
+                    sinks = [ThreadTimed(sk, acc) for sk, acc in zip(telemetry(tmp, k, outbound), accs)]
                     on.append(timed(sinks, "on"))
+                    n_steps = last_n[0]
+                    in_loop.append({lab: {m: v / n_steps * 1e6 for m, v in acc.items()}
+                                    for lab, acc in zip(("Rerun", "MAVLink"), accs)})
                     sent = sinks[1].stats["sent"]
                     while True:
                         try:
@@ -332,6 +367,10 @@ def loop_mode(a) -> None:
             c_off, c_on = min(cpu["off"]), min(cpu["on"])
             print(f"  process CPU per step   : {c_off * 1e6:8.1f} us off, {c_on * 1e6:.1f} us on (all threads, incl. "
                   f"start/finish; min of runs): CPU ratio {c_off / c_on:.3f} = the throughput ratio on one free core")
+            best = min(in_loop, key=lambda r: sum(sum(v.values()) for v in r.values()))
+            print("  main thread in the sinks, us/step (run with the least): " + "; ".join(
+                f"{lab} {sum(v.values()):.2f} ({', '.join(f'{m} {x:.2f}' for m, x in v.items())})"
+                for lab, v in best.items()))
             print(f"  MAVLink frames per run : {sum(sent.values())} ({', '.join(f'{k} {v}' for k, v in sorted(sent.items()))})")
             print(f"  .rrd size per run      : {size / 1e6:.2f} MB")
     gcs.close()
