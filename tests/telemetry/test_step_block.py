@@ -131,8 +131,8 @@ def gcs():
     s.close()
 
 
-def _mav_run(url, path, cap, sizes, events):
-    sink = MavlinkSink(url, tlog_path=path, wall_clock=lambda: 1.7e9)
+def _mav_run(url, path, cap, sizes, events, key=None):
+    sink = MavlinkSink(url, tlog_path=path, wall_clock=lambda: 1.7e9, key=key)
     if sizes is None:
         per_step(cap, sink, events=events)
     else:
@@ -148,6 +148,42 @@ def test_mavlink_blocks_send_the_same_frames(flight, tmp_path, gcs, sizes):
     assert len(a) > 300 and [bytes(m.get_msgbuf()) for m in a] == [bytes(m.get_msgbuf()) for m in b]
     assert [m._timestamp for m in a] == [m._timestamp for m in b]  # tlog stamps (sim time + epoch)
     assert a_sink.stats["sent"] == b_sink.stats["sent"]
+
+
+def test_signed_link_blocks_send_the_same_signed_frames(flight, tmp_path, gcs):
+    """Signing is unchanged by blocks: the same signed frames (signature, link id, timestamps)."""
+    key = bytes(range(32))
+    _, a = _mav_run(gcs, tmp_path / "a.tlog", flight, None, False, key)
+    _, b = _mav_run(gcs, tmp_path / "b.tlog", flight, [12], False, key)
+    assert len(a) > 300 and all(len(m.get_msgbuf()) > 13 + 12 for m in b)
+    assert all(m.get_msgbuf()[2] & mavlink2.MAVLINK_IFLAG_SIGNED for m in b)
+    assert [bytes(m.get_msgbuf()) for m in a] == [bytes(m.get_msgbuf()) for m in b]
+
+
+def test_a_rate_change_between_blocks_applies_from_the_next_block(flight):
+    """SET_MESSAGE_INTERVAL read at a block's end: the next blocks send ATTITUDE at the new rate."""
+    sink = MavlinkSink("udpin:127.0.0.1:0")
+    client = RawClient()
+    try:
+        client.target = sink.local_address
+        sink.start(flight.meta)
+        n = len(flight.t)
+        sink.step_block(flight.t[:120], flight.rows[:120])  # 0 .. 0.99 s at 15 Hz
+        client.send(client.command_long(mavlink2.MAV_CMD_SET_MESSAGE_INTERVAL, 30, 500000))  # 2 Hz
+        import time
+        time.sleep(0.05)
+        for i in range(120, n, 12):
+            sink.step_block(flight.t[i:i + 12], flight.rows[i:i + 12])
+        got = [m for m in client.receive(0.3) if m.get_type() == "ATTITUDE"]
+        ms = [m.time_boot_ms for m in got]
+        # 15 Hz in the first block and in the next one (1.0, 1.067 s) until its end reads the command;
+        # the client is the peer from then on and gets 2 Hz from the next block's first step (1.1 s)
+        assert sink.stats["sent"]["ATTITUDE"] == 15 + 2 + len(ms)
+        assert ms[0] == round(flight.t[132] * 1000) == 1100
+        assert np.allclose(np.diff(ms), 500, atol=9) and len(ms) == 10  # 1.1 .. 5.6 s
+    finally:
+        sink.close()
+        client.close()
 
 
 def _by_type(msgs):
