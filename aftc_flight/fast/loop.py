@@ -3,7 +3,8 @@
 ``run(scenario, controller, *, seed=None, sinks=(), should_stop=..., progress=None, fdm=None)`` has the
 runner's contract and returns the same :class:`~aftc_flight.runtime.RunResult` (signals to rounding,
 same events, statuses and :class:`~aftc_flight.runtime.RunMeta`; ``RunResult.engine == "compiled"``,
-``RunMeta.extra["engine"] == "compiled"``). :func:`covers` says whether it does for a given scenario,
+``RunMeta.extra["engine"] == "compiled"``; ``RunMeta.extra["controller_engine"]`` says whether the control
+law ran in its kernel ("kernel") or as its Python class ("python")). :func:`covers` says whether it does for a given scenario,
 controller and sinks (None) or why not (a one-line reason).
 
 Per JSBSim frame, Python does only: ``FGFDMExec.run()``, the cached property reads of
@@ -28,6 +29,7 @@ step (exact, but only the loop's own parts are faster).
 
 from __future__ import annotations
 
+import inspect
 import math
 import time
 from typing import Callable, Sequence
@@ -43,6 +45,27 @@ from . import sensor_kernel as SK
 ENGINE = "compiled"
 #: controllers whose control law runs inside the step kernel
 COMPILED_CONTROLLERS = ("ndi", "active-ftc")
+
+
+def stock_controller(ctrl, name: str) -> bool:
+    """Whether ``ctrl`` is exactly the class the ``name`` kernel reproduces, with none of its methods
+    replaced (a monkeypatched method or a wrapper object is flown by its Python ``step``, never by
+    a kernel that would ignore the change)."""
+    from ..controllers.active_ftc import ActiveFTCController
+    from ..controllers.ndi import NDIController
+
+    cls = {"ndi": NDIController, "active-ftc": ActiveFTCController}.get(name)
+    if cls is None or type(ctrl) is not cls:
+        return False
+    for klass in cls.__mro__:
+        if not klass.__module__.startswith("aftc_flight."):
+            continue
+        for v in vars(klass).values():
+            f = v.__func__ if isinstance(v, (staticmethod, classmethod)) else v
+            if inspect.isfunction(f) and (f.__module__ != klass.__module__
+                                          or not f.__qualname__.startswith(klass.__name__ + ".")):
+                return False
+    return not any(inspect.isfunction(v) or inspect.ismethod(v) for v in vars(ctrl).values())
 
 
 def _ftc_module():
@@ -239,13 +262,16 @@ def run(scenario, controller: str, *, seed: int | None = None, sinks: Sequence =
 
     plan = build_plan_fast(profile, scenario.duration_s, dt, trim)  # == guidance.build_plan, bit for bit
     ctrl.reset(m0, trim_surf, truth0.throttle)
+    if kind and not stock_controller(ctrl, controller):
+        kind = 0  # a replaced or wrapped controller: its own Python step, between the compiled halves
     thresholds_deg = {c: float(getattr(ctrl, "thresholds_rad", DEFAULT_FDI.thresholds_rad)[i] * R.R2D)
                       for i, c in enumerate(channels)}
     meta = RunMeta(scenario.name, "yf22", controller, dt, float(scenario.duration_s), names,
                    fdi_channels=channels if controller == "active-ftc" else (),
                    thresholds=thresholds_deg if controller == "active-ftc" else {},
                    extra={"seed": seed, "controller_class": type(ctrl).__name__,
-                          "runtime_sensor_channels": FAULT_CHANNELS, "engine": ENGINE})
+                          "runtime_sensor_channels": FAULT_CHANNELS, "engine": ENGINE,
+                          "controller_engine": "kernel" if kind else "python"})
 
     # -- compiled state (one workspace array W, see loop_kernel.WORK_PARTS) --
     sp, ss, n_draw = SK.pack_sensor_params(sensors)

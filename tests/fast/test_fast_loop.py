@@ -119,7 +119,8 @@ def test_paper_aileron_equals_reference(controller):
     assert _events(fast_sink.result) == _events(ref_sink.result)
     assert [e.text for e in fast_sink.events] == [e.text for e in ref_sink.events]
     extra = dict(fast_sink.meta.extra)
-    assert extra.pop("engine") == "compiled" and extra == dict(ref_sink.meta.extra)
+    assert extra.pop("engine") == "compiled" and extra.pop("controller_engine") == "kernel"
+    assert extra == dict(ref_sink.meta.extra)
     assert fast_sink.meta.signal_names == ref_sink.meta.signal_names == REC_NAMES
     assert (fast_sink.meta.fdi_channels, fast_sink.meta.thresholds) == (ref_sink.meta.fdi_channels,
                                                                         ref_sink.meta.thresholds)
@@ -350,3 +351,25 @@ def test_interrupted_and_progress_like_the_reference():
     assert ref.status == "interrupted" and ref.time_s.size == 151
     _assert_same(ref, fast)
     assert prog_fast == prog_ref and len(prog_ref) == 13
+
+
+def test_a_replaced_controller_method_is_flown_by_python_not_by_the_kernel(monkeypatch):
+    from aftc_flight.controllers import ndi as ndi_mod
+
+    real = ndi_mod.NDIController.step
+
+    def bad(self, m, cmd):
+        out = real(self, m, cmd)
+        if m.t_s > 1.0:
+            return type(out)(np.full_like(out.surf_cmd_rad, np.nan), out.throttle_cmd, out.diagnostics)
+        return out
+
+    sc = _sc("paper/aileron_triangle.yaml", 2.0)
+    monkeypatch.setattr(ndi_mod.NDIController, "step", bad)
+    ref = _ref(sc, "ndi", seed=3)
+    sink = _Capture()
+    fast = loop.run(sc, "ndi", seed=3, sinks=[sink])  # not python_controller: the loop notices the patch
+    assert sink.meta.extra["controller_engine"] == "python"
+    assert ref.status == "diverged" and 1.0 < ref.status_time_s < 1.1
+    _assert_same(ref, fast)
+    assert fast.metrics["status"] == "diverged"
