@@ -240,6 +240,7 @@ class MavlinkSink:
         self._last_cmd: dict[tuple[int, int], tuple] = {}
         self.closed = False
         self._outbox: list[bytes] | None = None  # frames of the current step/block (UDP), see _end_batch
+        self._outbox_stamps: list[int] = []  # their tlog stamps
         # stream -> sender function (unbound: bound methods here would make a reference cycle and
         # delay the finalizer that closes the socket of a dropped sink)
         cls = type(self)
@@ -450,9 +451,10 @@ class MavlinkSink:
         sent[name] = sent.get(name, 0) + 1
 
     def _begin_batch(self) -> None:
-        """Collect the streamed frames of this step (or block) to send them in few datagrams (UDP)."""
+        """Collect the streamed frames of this step (or block) to send them in few datagrams (UDP) and
+        write them to the tlog in one go."""
         if self._datagrams:
-            self._outbox = []
+            self._outbox, self._outbox_stamps = [], []
 
     def _end_batch(self) -> None:
         """Send the collected frames, concatenated into datagrams of at most ``_DATAGRAM_BYTES``.
@@ -463,6 +465,8 @@ class MavlinkSink:
         box, self._outbox = self._outbox, None
         if not box:
             return
+        if self._tlog is not None:
+            self._tlog.write_many(self._outbox_stamps, box)
         write = self._transport.write
         part: list[bytes] = []
         size = 0
@@ -485,12 +489,14 @@ class MavlinkSink:
             self._send(getattr(self._mav, _ENCODE[name])(*args))
             return
         buf = frames.encode(name, args)
-        if self._outbox is not None:
-            self._outbox.append(buf)
+        box = self._outbox
+        if box is not None:  # sent and logged by _end_batch, in this order
+            box.append(buf)
+            self._outbox_stamps.append(self._stamp_us(self._t))
         else:
             self._transport.write(buf)
-        if self._tlog is not None:
-            self._tlog.write(self._stamp_us(self._t), buf)
+            if self._tlog is not None:
+                self._tlog.write(self._stamp_us(self._t), buf)
         sent = self.stats["sent"]
         sent[name] = sent.get(name, 0) + 1
 

@@ -35,6 +35,14 @@ class TlogWriter:
         self._f.write(_STAMP.pack(max(0, int(stamp_us))) + packet)  # one buffered write per record
         self.records += 1
 
+    def write_many(self, stamps_us: list[int], packets: list[bytes]) -> None:
+        """Write several records (the same bytes as :meth:`write` on each, in one buffered write)."""
+        if self._f is None or not packets:
+            return
+        pack = _STAMP.pack
+        self._f.write(b"".join([pack(max(0, int(s))) + p for s, p in zip(stamps_us, packets)]))
+        self.records += len(packets)
+
     def close(self) -> None:
         if self._f is not None:
             self._f.close()
