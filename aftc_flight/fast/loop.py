@@ -68,6 +68,29 @@ def stock_controller(ctrl, name: str) -> bool:
     return not any(inspect.isfunction(v) or inspect.ismethod(v) for v in vars(ctrl).values())
 
 
+def _replaced_reference_piece() -> str | None:
+    """The first reference method or function the compiled loop re-implements that has been replaced
+    at run time (monkeypatched), or None: such a run is the reference's to fly."""
+    from ..airframe import jsbsim_plant, kinematics
+    from ..flight import faults, guidance, links, plant, runner, sensors
+
+    for klass in (sensors.SensorModel, faults.FaultInjector, plant.JSBSimIO, jsbsim_plant.JSBSimPlant,
+                  guidance.GuidancePlan, links.LinkBank):
+        for name, v in vars(klass).items():
+            f = v.__func__ if isinstance(v, (staticmethod, classmethod)) else v
+            if inspect.isfunction(f) and (f.__module__ != klass.__module__
+                                          or not f.__qualname__.startswith(klass.__name__ + ".")):
+                return f"{klass.__module__}.{klass.__name__}.{name}"
+    for mod, names in ((guidance, ("build_plan", "prefilter", "prefilter_matrices")),
+                       (runner, ("signal_names", "_limits")),
+                       (jsbsim_plant, ("ned_from_origin",)), (kinematics, ("wind_angles",))):
+        for n in names:
+            f = getattr(mod, n, None)
+            if not (inspect.isfunction(f) and f.__module__ == mod.__name__ and f.__qualname__ == n):
+                return f"{mod.__name__}.{n}"
+    return None
+
+
 def _ftc_module():
     """The active-FTC kernel module, or None while it is not there."""
     try:
@@ -107,6 +130,9 @@ def covers(scenario, controller: str, sinks: Sequence = (), *, python_controller
         return "unsupported fault modes or link-fault shapes (the reference refuses them too)"
     if any(hasattr(s, "poll_injections") for s in sinks):
         return "run-time injection sinks (poll_injections)"
+    patched = _replaced_reference_piece()
+    if patched is not None:
+        return f"{patched} was replaced at run time (the reference flies it)"
     if tuple(runner.signal_names()) != K.REC_NAMES:
         return "the runner's step-record names differ from the compiled record layout"
     return None

@@ -266,6 +266,12 @@ def test_covers_reasons():
             return [InjectedFault("aileron", "bias", 0.1)]
 
     assert loop.covers(sc, "ndi", [Poller()]) == "run-time injection sinks (poll_injections)"
+    from aftc_flight.flight import sensors
+
+    with pytest.MonkeyPatch.context() as mp:  # a replaced reference piece: the reference flies it
+        mp.setattr(sensors.SensorModel, "measure", lambda self, truth, t_s=None: None)
+        assert "SensorModel.measure was replaced" in loop.covers(sc, "ndi")
+    assert loop.covers(sc, "ndi") is None
     data = sc.model_dump(by_alias=True)
     short = dict(data, faults=[{"channel": "aileron", "mode": "delay",  # below half a step: refused
                                 "shape": {"type": "step", "start_s": 0.5, "amplitude_s": 0.001}}])
