@@ -37,7 +37,7 @@ Per step, for the seed's three channels c ∈ {aileron, elevator, rudder} (δa, 
    works, large when the surface does not respond) for ``failure_persistence_s``, the surface of that
    channel whose measured position departs most from the actuator model is declared failed (stuck,
    floating or hardover). The allocator then holds it at its measured position as a known offset and
-   reallocates the demand to the remaining surfaces; that channel's compensation is switched off.
+   reallocates the demand to the remaining surfaces; see step 8 for that channel's compensation.
    Which surface of a ganged pair failed cannot be told from three moments alone: the surface position
    feedback (servo potentiometers) is used for that.
 6. **Per-surface position residuals** (departure from the seed, which has no surface feedback in its
@@ -56,6 +56,27 @@ Per step, for the seed's three channels c ∈ {aileron, elevator, rudder} (δa, 
    divided by the channel deflection, by exponentially weighted least squares, detects a loss of
    effectiveness that the additive threshold misses (the fault is proportional to a deflection
    that is small most of the time). Detection only; the compensation stays the seed's additive M.
+8. **Compensation after a surface is declared** (``FDISettings.compensate_after_declaration``, default
+   on; a departure from the seed, whose reconfiguration switches the declared channel's compensation
+   off). Once surface j is declared failed, the residual (4.20) predicts its moment from its
+   **measured** position, in both the compensated and the nominal prediction:
+
+   .. math:: r = g_{in}^{-1}\left(\dot\omega_{meas} - f_{in}(x) - B\,\tilde u_m\right),\qquad
+             \tilde u_{m,j} = \delta_{j,meas}\ (j\ \text{declared}),\quad \tilde u_{m,k} = u_{m,k}\ \text{otherwise},
+
+   so the stuck surface's moment is no longer "fault": what the NNAS then estimates is the remaining,
+   unmodelled part (gusts, the 20 % effectiveness error, anything wrong with the other surfaces of the
+   channel), and the channel's compensation (4.29) stays on, applied through the remaining surfaces by
+   the reconfigured allocator. Without it the channel loses the NNAS's rejection of everything else
+   for the rest of the flight (measured on the realistic right-aileron stuck case: μ RMSE 1.31° with
+   the compensation off, see :class:`~.defaults.FDISettings` for the figures with it on). The seed's rule is
+   kept where it applies: a channel the fault analyzer (Algorithm 1) declares failed **without** a
+   surface departing from its command ("compensation did not cancel the fault, but no surface
+   departs") keeps its compensation switched off, whatever the setting. The NNAS state is not reset at
+   the declaration: the estimate carried the stuck surface's fault until then and transits to the
+   remaining part through its own EKF tracking (figures in :class:`~.defaults.FDISettings`).
+   With the setting off the controller is the previous one exactly (u_m in the residual, the declared
+   channel's compensation off).
 """
 
 from __future__ import annotations
@@ -136,7 +157,8 @@ class ActiveFTCController(NDIController):
         self._u_nom_model = self._u_model.copy()
         self._primed = False
         # per-channel state as plain floats/bools (elementwise updates: same numbers as numpy)
-        self._failed_ch = [False] * 3
+        self._failed_ch = [False] * 3  # channel declared failed (reported as failed_<channel>)
+        self._comp_off = [False] * 3  # channel's compensation (4.29) switched off (step 8)
         self._m_prev = [0.0] * 3
         self._m_det = [0.0] * 3
         self._rho_det = [0.0] * 3
@@ -185,9 +207,18 @@ class ActiveFTCController(NDIController):
         wc = self.rate_command(m, cmd)
         f_in, b = self.model.inner(m)
         g_in = b @ self.allocator.ganging
-        # 1. residual (4.20): measured acceleration vs the model with the modelled surface positions
-        pred = f_in + b @ self._u_model
-        pred_nom = f_in + b @ self._u_nom_model
+        # 1. residual (4.20): measured acceleration vs the model with the modelled surface positions,
+        # a declared surface at its measured position (step 8)
+        u_res, u_res_nom = self._u_model, self._u_nom_model
+        if self.fdi.compensate_after_declaration and any(self._surf_failed):
+            u_res, u_res_nom = u_res.copy(), u_res_nom.copy()
+            pos = m.surf_pos_rad
+            for j, failed in enumerate(self._surf_failed):
+                if failed:
+                    u_res[j] = pos[j]
+                    u_res_nom[j] = pos[j]
+        pred = f_in + b @ u_res
+        pred_nom = f_in + b @ u_res_nom
         if self._sync is not None:
             if not self._primed:
                 self._sync.reset(np.concatenate([pred, pred_nom]))
@@ -245,8 +276,8 @@ class ActiveFTCController(NDIController):
             m_in = est_f
         self._m_prev = est_f
         iso_only = fdi.compensate == "isolated"
-        fc = self._failed_ch
-        comp_l = [0.0 if (fc[i] or not isf(est[i]) or (iso_only and not alarms[i])) else -m_in[i]
+        fc, off = self._failed_ch, self._comp_off
+        comp_l = [0.0 if (off[i] or not isf(est[i]) or (iso_only and not alarms[i])) else -m_in[i]
                   for i in range(3)]
         comp = np.array(comp_l)
         nu = inner_ndi_virtual(self.accel_demand(m, wc, cmd), f_in)
@@ -360,13 +391,17 @@ class ActiveFTCController(NDIController):
         return out
 
     def _declare_surface(self, t_s: float, j: int, i: int, m: Measured, why: str) -> None:
-        """Hold surface j at its measured position, drop it from the allocation, switch channel i's
-        compensation off (the seed's reconfiguration, per surface)."""
+        """Hold surface j at its measured position, drop it from the allocation (the seed's
+        reconfiguration, per surface); channel i is declared failed and its compensation (4.29)
+        switched off unless ``FDISettings.compensate_after_declaration`` (step 8 of the module
+        docstring: the residual (4.20) then uses the surface's measured position)."""
         surf = self.allocator.config.surfaces[j]
         self._surf_failed[j] = True
         c = self.channels[i] if i >= 0 else surf
         if i >= 0:
             self._failed_ch[i] = True
+            if not self.fdi.compensate_after_declaration:
+                self._comp_off[i] = True
         # accounted at its measured position, its command frozen at the last one sent (a declared
         # surface that still responds must not be chased to its measured position)
         self.allocator.declare_failed(surf, None, command_rad=float(self._u_sent[j]))
@@ -380,7 +415,11 @@ class ActiveFTCController(NDIController):
     def _analyze(self, t_s: float, alarms: list, r_remain: list, m: Measured) -> None:
         """Core :class:`~aftc_flight.core.analyzer.FaultAnalyzer` (Algorithm 1) on ρ = û − u_nom, then
         the reconfiguration: the surface of the declared channel that departs most from the
-        actuator model is held at its measured position and dropped from the allocation."""
+        actuator model is held at its measured position and dropped from the allocation. When no
+        surface departs, the channel's compensation is switched off (the seed's rule, whatever
+        ``compensate_after_declaration``); when that surface was already declared, the channel keeps
+        its compensation under ``compensate_after_declaration`` (its fault is the declared surface's,
+        now in the residual's model, step 8)."""
         rho = [x if math.isfinite(x) else 0.0 for x in r_remain]
         self.analyzer.step(t_s, alarms, rho)
         t = self.allocator.ganging
@@ -391,11 +430,14 @@ class ActiveFTCController(NDIController):
             c = self.channels[i]
             self._failed_ch[i] = True
             if mismatch[j] < self.fdi.surface_mismatch_rad:
+                self._comp_off[i] = True
                 self.events.append(Event(t_s, "failure_declared",
                                          f"channel {c}: compensation did not cancel the fault, but no surface "
                                          "departs from its command; compensation switched off, no reallocation",
                                          c, "error"))
                 continue
             if self._surf_failed[j]:
+                if not self.fdi.compensate_after_declaration:
+                    self._comp_off[i] = True
                 continue
             self._declare_surface(t_s, j, i, m, "compensation did not cancel it")

@@ -148,6 +148,21 @@ class FDISettings:
     the actuators pay for: not taken. NNAS settings (R0 5e-6…2e-3, P0 1.5/15, Q 1e-4…3e-3) change
     no realistic RMSE by more than 0.02°: the NNAS estimate follows the residual well inside the
     loop's band, so the compensation's bandwidth is set by the residual's filters and this lead.
+
+    Compensation after a declaration (``compensate_after_declaration`` = True, step 8 of
+    :mod:`aftc_flight.controllers.active_ftc`): the declared surface's measured position in the
+    residual (4.20) and the channel's compensation (4.29) kept on, instead of the seed's switch-off.
+    Measured (moderate turbulence, scenario seed, off → on): right aileron stuck μ 1.305 → 0.571°
+    (β 0.763/0.763, α 0.557/0.558); seeds 1–4 μ 1.43/1.33/1.36/1.20 → 0.56/0.56/0.50/0.53°;
+    left-rudder hardover β 0.828 → 0.778° (μ 0.528 → 0.531), seeds 1–4 β 0.81/0.85/0.72/0.90 →
+    0.75/0.79/0.69/0.85° (μ within +0.016°); every other realistic case, the paper cases and the
+    120 s fault-free flight (seeds 1–4, 0 false alarms either way) are unchanged, no surface being
+    declared there. NNAS estimate at the declaration (stuck aileron): mean 4.96° over the 0.3 s
+    before, then mean 0.74° (max 3.9°) over the first 0.2 s after, 0.11° (range −0.39…0.51°) over
+    0.2–0.5 s, and within ±0.5° (the turbulence-driven level) from 0.5 s on: the EKF with the tracking Q
+    drops the stuck surface's part in about 0.2 s by itself. A reset of the channel's NNAS state at the
+    declaration would replace that 0.2 s transit by a jump of M (≈ 5°), which the compensation's lead
+    (gain 2.8 at high frequency) would pass to the remaining surfaces; not done.
     """
 
     channels: tuple[str, ...] = ("aileron", "elevator", "rudder")
@@ -177,6 +192,9 @@ class FDISettings:
     gain_window_s: float = 5.0
     gain_thresholds: tuple = (None, 0.45, 0.5)
     gain_min_deflection_rad: float = 0.5 * DEG
+    # after a surface is declared failed: its measured position in the residual (4.20) and the channel's
+    # compensation (4.29) kept on (step 8 of aftc_flight.controllers.active_ftc); False = seed's switch-off
+    compensate_after_declaration: bool = True
 
 
 DEFAULT_GAINS = FlightGains()

@@ -7,8 +7,9 @@ Python class is the reference; equivalence to rounding on recorded JSBSim inputs
 
 1. outer loop (4.26)–(4.27) and onboard model f_in, B (4.22) (:mod:`.ndi_kernel`);
 2. residual (4.20) :math:`r = g_{in}^{-1}(\dot\omega - f_{in} - B u_m)` with the onboard actuator
-   model's output :math:`u_m` (4.30), synchronized filtering of the prediction when the angular
-   accelerations are a filtered gyro derivative, and the remaining fault ρ against the nominal
+   model's output :math:`u_m` (4.30) (a declared surface at its measured position when
+   ``Pf[PF_COMP_AFTER]``, step 8 of the reference), synchronized filtering of the prediction when the
+   angular accelerations are a filtered gyro derivative, and the remaining fault ρ against the nominal
    (uncompensated) actuator model;
 3. NNAS (3.3)–(3.26) on r (:func:`.fdi_kernel.nnas_bank_step`), first-order detection filters of M
    and ρ, detector (:func:`.fdi_kernel.detector_step`);
@@ -49,7 +50,8 @@ Parameter array ``Pf`` (:data:`N_PF`, read only)
 ``PF_AN``          101     fault analyzer (4)
 ``PF_SYNC``        105     sync filter coefficients (6)
 ``PF_SACT_LEN``    111     length of one actuator-model state
-``PF_ACT``         112     actuator-model parameters (``N_PACT(6)`` = 19, :mod:`.ndi_kernel`)
+``PF_COMP_AFTER``  112     1.0: ``FDISettings.compensate_after_declaration`` (step 8 of the reference)
+``PF_ACT``         113     actuator-model parameters (``N_PACT(6)`` = 19, :mod:`.ndi_kernel`)
 =================  ======  ===================================================================
 
 State array ``Sf`` (:data:`N_SF_BASE` + 2 × ``Pf[PF_SACT_LEN]``, updated in place)
@@ -80,9 +82,10 @@ State array ``Sf`` (:data:`N_SF_BASE` + 2 × ``Pf[PF_SACT_LEN]``, updated in pla
 ``SF_U_MODEL``         188     actuator model output for the command sent (6)
 ``SF_U_NOM_MODEL``     194     ... for the nominal command (6)
 ``SF_RESID``           200     last residual r (3)
-``SF_TMP``             203     scratch of one step (``N_TMP`` = 144; no meaning between steps)
-``SF_ACT_CMD``         347     actuator model of the command sent
-``SF_ACT_NOM``         347+L   actuator model of the nominal command (L = ``Pf[PF_SACT_LEN]``)
+``SF_COMP_OFF``        203     channel's compensation (4.29) switched off (3)
+``SF_TMP``             206     scratch of one step (``N_TMP`` = 156; no meaning between steps)
+``SF_ACT_CMD``         362     actuator model of the command sent
+``SF_ACT_NOM``         362+L   actuator model of the nominal command (L = ``Pf[PF_SACT_LEN]``)
 =====================  ======  ==============================================================
 
 Flags ``flags`` (:data:`N_FLAGS`, written every step; 0/1 flags and the values the messages print)
@@ -138,7 +141,8 @@ PF_SDET = 83
 PF_AN = 101
 PF_SYNC = 105
 PF_SACT_LEN = 111
-PF_ACT = 112
+PF_COMP_AFTER = 112
+PF_ACT = 113
 N_PF = PF_ACT + nk.N_PACT(N_SURF)
 
 SF_NNAS = 0
@@ -167,7 +171,8 @@ SF_GAIN_ALARM = 185
 SF_U_MODEL = 188
 SF_U_NOM_MODEL = 194
 SF_RESID = 200
-SF_TMP = 203
+SF_COMP_OFF = 203
+SF_TMP = 206
 # scratch of one step (offsets from SF_TMP; contents meaningless between steps)
 T_WC = 0
 T_F_IN = 3
@@ -202,7 +207,9 @@ T_V = 129
 T_VC = 132
 T_UM = 135
 T_ZERO3 = 141
-N_TMP = 144
+T_URES = 144
+T_URES_NOM = 150
+N_TMP = 156
 SF_ACT_CMD = SF_TMP + N_TMP
 N_SF_BASE = SF_ACT_CMD
 
@@ -286,6 +293,7 @@ def pack_active_ftc(ctrl) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarra
     pf[PF_AN:PF_AN + 4] = p_an
     pf[PF_SYNC:PF_SYNC + 6] = p_sy
     pf[PF_SACT_LEN] = lact
+    pf[PF_COMP_AFTER] = 1.0 if fdi.compensate_after_declaration else 0.0
     pf[PF_ACT:PF_ACT + pa_act.shape[0]] = pa_act
     sf = np.zeros(N_SF_BASE + 2 * lact)
     sf[SF_NNAS:SF_NNAS + 57] = s_nn
@@ -314,6 +322,7 @@ def pack_active_ftc(ctrl) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarra
     sf[SF_U_MODEL:SF_U_MODEL + 6] = ctrl._u_model
     sf[SF_U_NOM_MODEL:SF_U_NOM_MODEL + 6] = ctrl._u_nom_model
     sf[SF_RESID:SF_RESID + 3] = ctrl.last_residual
+    sf[SF_COMP_OFF:SF_COMP_OFF + 3] = ctrl._comp_off
     sf[SF_ACT_CMD:SF_ACT_CMD + lact] = sa_cmd
     sf[SF_ACT_CMD + lact:SF_ACT_CMD + 2 * lact] = sa_nom
     return pn, sn, pf, sf
@@ -363,12 +372,15 @@ def _surface_monitor(pf, sf, t_s, meas, alarms, flags):
 
 
 @numba.njit(cache=True)
-def _declare_surface(pn, sn, sf, j, i, meas, flags):
-    """``ActiveFTCController._declare_surface``: surface j failed, channel i's compensation off, the
-    allocator holds j at its measured position with its last command frozen (:func:`.ndi_kernel.declare_failed`)."""
+def _declare_surface(pn, pf, sn, sf, j, i, meas, flags):
+    """``ActiveFTCController._declare_surface``: surface j failed, channel i declared (its compensation
+    off unless ``Pf[PF_COMP_AFTER]``, step 8 of the reference), the allocator holds j at its measured
+    position with its last command frozen (:func:`.ndi_kernel.declare_failed`)."""
     sf[SF_SURF_FAILED + j] = 1.0
     if i >= 0:
         sf[SF_FAILED_CH + i] = 1.0
+        if pf[PF_COMP_AFTER] == 0.0:
+            sf[SF_COMP_OFF + i] = 1.0
     nk.declare_failed(sn[nk.S_ALLOC:nk.S_ALLOC_END], j, False, 0.0, True, sf[SF_U_SENT + j])
     flags[F_SURF_POS + j] = meas[M_SURF + j]
     flags[F_ANY] += 1.0
@@ -419,7 +431,8 @@ def _gain_monitor(pf, sf, t_s, est, alarms, flags):
 def _analyze(pn, sn, pf, sf, t_s, alarms, meas, flags):
     """``ActiveFTCController._analyze``: Algorithm 1 on the filtered ρ (non-finite → 0), then the
     reconfiguration of each newly declared channel: the surface of the channel that departs most from
-    the actuator model is declared, unless none departs by the mismatch (compensation off only)."""
+    the actuator model is declared, unless none departs by the mismatch (compensation off only, the
+    seed's rule); an already declared surface keeps the channel's compensation under ``PF_COMP_AFTER``."""
     rho = sf[SF_TMP + T_RHO:SF_TMP + T_RHO + 3]
     for i in range(3):
         x = sf[SF_RHO_DET + i]
@@ -443,13 +456,16 @@ def _analyze(pn, sn, pf, sf, t_s, alarms, meas, flags):
         sf[SF_FAILED_CH + i] = 1.0
         flags[F_AN_SURF + i] = j
         if best < pf[PF_MISMATCH]:
+            sf[SF_COMP_OFF + i] = 1.0
             flags[F_AN_RESULT + i] = AN_NO_REALLOC
             flags[F_ANY] += 1.0
         elif sf[SF_SURF_FAILED + j] != 0.0:
+            if pf[PF_COMP_AFTER] == 0.0:
+                sf[SF_COMP_OFF + i] = 1.0
             flags[F_AN_RESULT + i] = AN_ALREADY  # no Event
         else:
             flags[F_AN_RESULT + i] = AN_DECLARED
-            _declare_surface(pn, sn, sf, j, i, meas, flags)
+            _declare_surface(pn, pf, sn, sf, j, i, meas, flags)
 
 
 @numba.njit(cache=True)
@@ -473,12 +489,32 @@ def active_ftc_step(pn, sn, pf, sf, meas, cmd, out, flags):
     nk.onboard_inner(pn, meas, f_in, b)
     g_in = sf[SF_TMP + T_G_IN:SF_TMP + T_G_IN + 9].reshape((3, 3))
     nk.ganged_gin(pn[nk.P_ALLOC:nk.P_ALLOC_END], b, g_in)
-    # 1. residual (4.20) with the modelled surface positions
+    # 1. residual (4.20) with the modelled surface positions, a declared surface at its measured
+    # position under PF_COMP_AFTER (step 8 of the reference)
     # matrix products through numba's BLAS call, the one numpy's ``@`` makes: same rounding
     bu = sf[SF_TMP + T_BU:SF_TMP + T_BU + 3]
     bn = sf[SF_TMP + T_BN:SF_TMP + T_BN + 3]
-    np.dot(b, sf[SF_U_MODEL:SF_U_MODEL + N_SURF], bu)
-    np.dot(b, sf[SF_U_NOM_MODEL:SF_U_NOM_MODEL + N_SURF], bn)
+    u_res = sf[SF_U_MODEL:SF_U_MODEL + N_SURF]
+    u_res_nom = sf[SF_U_NOM_MODEL:SF_U_NOM_MODEL + N_SURF]
+    if pf[PF_COMP_AFTER] != 0.0:
+        any_failed = False
+        for j in range(N_SURF):
+            if sf[SF_SURF_FAILED + j] != 0.0:
+                any_failed = True
+        if any_failed:
+            ur = sf[SF_TMP + T_URES:SF_TMP + T_URES + N_SURF]
+            urn = sf[SF_TMP + T_URES_NOM:SF_TMP + T_URES_NOM + N_SURF]
+            for j in range(N_SURF):
+                if sf[SF_SURF_FAILED + j] != 0.0:
+                    ur[j] = meas[M_SURF + j]
+                    urn[j] = meas[M_SURF + j]
+                else:
+                    ur[j] = u_res[j]
+                    urn[j] = u_res_nom[j]
+            u_res = ur
+            u_res_nom = urn
+    np.dot(b, u_res, bu)
+    np.dot(b, u_res_nom, bn)
     pp = sf[SF_TMP + T_PP:SF_TMP + T_PP + 6]
     for i in range(3):
         pp[i] = f_in[i] + bu[i]
@@ -547,7 +583,7 @@ def active_ftc_step(pn, sn, pf, sf, meas, cmd, out, flags):
             for j in range(N_SURF):
                 if sf[SF_POS_COUNT + j] >= pf[PF_FAIL_FRAMES] and sf[SF_SURF_FAILED + j] == 0.0:
                     flags[F_SURF_DECL + j] = 1.0
-                    _declare_surface(pn, sn, sf, j, int(pf[PF_SURF_CH + j]), meas, flags)
+                    _declare_surface(pn, pf, sn, sf, j, int(pf[PF_SURF_CH + j]), meas, flags)
     if pf[PF_GAIN_ON] != 0.0:
         err = _gain_monitor(pf, sf, t_s, est, alarms, flags)
         if err:
@@ -593,7 +629,7 @@ def active_ftc_step(pn, sn, pf, sf, meas, cmd, out, flags):
     iso_only = pf[PF_ISO_ONLY] != 0.0
     comp = sf[SF_TMP + T_COMP:SF_TMP + T_COMP + 3]
     for i in range(3):
-        if (sf[SF_FAILED_CH + i] != 0.0 or not math.isfinite(est[i])
+        if (sf[SF_COMP_OFF + i] != 0.0 or not math.isfinite(est[i])
                 or (iso_only and alarms[i] == 0.0)):
             comp[i] = 0.0
         else:

@@ -344,6 +344,13 @@ def test_nnas_raise_mode_error_through_the_kernel(recorded):
     ("right_aileron_stuck", {"analyzer_tol_rad": 1e-4, "surface_mismatch_rad": 1.0},
      "no surface departs from its command"),
     ("rudder_loe", {"analyzer_tol_rad": 1e-4, "thresholds_deg": 0.3}, "no surface departs from its command"),
+    # step 8 switched off (the seed's switch-off after a declaration): position-monitor and Algorithm 1
+    # declarations, and the "no surface departs" branch, each with the setting off
+    ("right_aileron_stuck", {"compensate_after_declaration": False}, "declared failed"),
+    ("right_aileron_stuck", {"analyzer_tol_rad": 1e-4, "compensate_after_declaration": False},
+     "compensation did not cancel it"),
+    ("right_aileron_stuck", {"analyzer_tol_rad": 1e-4, "surface_mismatch_rad": 1.0,
+                             "compensate_after_declaration": False}, "no surface departs from its command"),
     # thresholds 0.3 deg: alarms raised and cleared many times in turbulence
     ("rudder_loe", {"thresholds_deg": 0.3}, "alarm cleared on aileron"),
 ])
@@ -412,3 +419,72 @@ def test_pack_mid_run_continues_like_the_reference(recorded):
         assert a.diagnostics == pytest.approx(b.diagnostics, abs=1e-9)
         assert ref.pop_events() == got.pop_events()
     assert du <= 1e-12
+
+
+def _replay_reference(make_fresh, steps, **fdi_changes):
+    """The Python reference on the recorded inputs with FDISettings changes; returns the controller and
+    per step (t, residual, surface command)."""
+    import dataclasses
+
+    from aftc_flight.controllers.active_ftc import ActiveFTCController
+    from aftc_flight.controllers.defaults import DEFAULT_FDI
+
+    ref0 = make_fresh()
+    ref = ActiveFTCController(ref0.model, ref0.allocator.config, ref0.dt_s,
+                              fdi=dataclasses.replace(DEFAULT_FDI, **fdi_changes), actuator=ref0.actuator,
+                              accel_filter=ref0.accel_filter, thresholds_rad=ref0.thresholds_rad)
+    ref.reset(*make_fresh.reset_args)
+    rows = []
+    for m, cmd, _, _ in steps:
+        o = ref.step(m, cmd)
+        rows.append((m.t_s, ref.last_residual.copy(), o.surf_cmd_rad.copy()))
+    return ref, rows
+
+
+@pytest.mark.jsbsim
+def test_declared_surface_is_modelled_and_compensation_stays_on(recorded):
+    """Step 8: after aileron_right is declared, the residual (4.20) uses its measured position, so the
+    stuck surface's ~5 deg leave the aileron residual; the aileron compensation stays on (the commands
+    differ from the seed's switch-off). With the setting off the residual keeps the stuck fault and the
+    channel's compensation is off. Same inputs (recorded), open loop."""
+    make_fresh, steps, _ = recorded["right_aileron_stuck"]
+    on, rows_on = _replay_reference(make_fresh, steps)
+    off, rows_off = _replay_reference(make_fresh, steps, compensate_after_declaration=False)
+    t_decl = next(e.t_s for _, _, _, evs in steps for e in evs if e.kind == "failure_declared")
+    for c in (on, off):
+        assert c._surf_failed == [False, True, False, False, False, False] and c._failed_ch[0]
+    assert on._comp_off == [False, False, False] and off._comp_off == [True, False, False]
+    after = [k for k, (t, _, _) in enumerate(rows_on) if t > t_decl + 0.2]
+    assert len(after) > 50
+    r_on = np.array([rows_on[k][1][0] for k in after])
+    r_off = np.array([rows_off[k][1][0] for k in after])
+    assert np.sqrt(np.mean(r_on ** 2)) < 0.25 * np.sqrt(np.mean(r_off ** 2))
+    assert np.sqrt(np.mean(r_off ** 2)) > math.radians(2.0)  # the stuck surface still in the residual
+    du = max(float(np.max(np.abs(rows_on[k][2] - rows_off[k][2]))) for k in after)
+    assert du > math.radians(0.1)
+    before = [k for k, (t, _, _) in enumerate(rows_on) if t < t_decl]
+    assert all(np.array_equal(rows_on[k][2], rows_off[k][2]) for k in before)  # identical until then
+
+
+@pytest.mark.jsbsim
+def test_no_surface_departs_keeps_the_seed_switch_off(recorded):
+    """Algorithm 1 declares the aileron channel while no surface departs by the mismatch (1 rad): the
+    seed's rule holds with compensate_after_declaration on: compensation off, nothing reallocated."""
+    make_fresh, steps, _ = recorded["right_aileron_stuck"]
+    ref0 = make_fresh()
+    import dataclasses
+
+    from aftc_flight.controllers.active_ftc import ActiveFTCController
+    from aftc_flight.controllers.defaults import DEFAULT_FDI
+
+    fdi = dataclasses.replace(DEFAULT_FDI, surface_mismatch_rad=1.0)
+    assert fdi.compensate_after_declaration
+    ref = ActiveFTCController(ref0.model, ref0.allocator.config, ref0.dt_s, fdi=fdi, actuator=ref0.actuator,
+                              accel_filter=ref0.accel_filter, thresholds_rad=ref0.thresholds_rad)
+    ref.reset(*make_fresh.reset_args)
+    ref.analyzer = FaultAnalyzer(np.full(3, 1e-4), 0.05, ref.dt_s,
+                                 on_failure=lambda i, t: ref._pending.append(i), names=ref.channels)
+    for m, cmd, _, _ in steps:
+        ref.step(m, cmd)
+    assert ref._failed_ch[0] and ref._comp_off[0]
+    assert not any(ref._surf_failed) and not ref.allocator.reconfigured

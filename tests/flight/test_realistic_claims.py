@@ -9,12 +9,18 @@
   pairing is exact (identical trajectories before the onset, checked by the metric).
 * The floor argument itself: active FTC's fault-free floor is more than half of NDI's plain RMSE
   on the hardover's β, so no cancellation of the fault can halve the plain RMSE there.
+* Right aileron stuck (5° at 12 s, declared and reallocated): keeping the aileron compensation on
+  after the declaration, with the stuck surface's measured position in the residual
+  (``FDISettings.compensate_after_declaration``, step 8 of :mod:`aftc_flight.controllers.active_ftc`),
+  more than halves active FTC's μ RMSE against the seed's switch-off (full 40 s run: 0.57 vs 1.31°;
+  from the declaration on, in the 30 s window of the test: 0.54 vs 1.47°).
 
 About 15 s on this machine (ten runs of 20-24 s of flight).
 """
 
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 pytest.importorskip("jsbsim")
@@ -72,3 +78,49 @@ def test_float_fault_attributable_deviation_is_at_most_half_of_ndi():
     _, _, n_pair, _ = _paired(sc, "ndi", "alpha_deg")
     assert ftc.status == "ok"
     assert a_pair <= 0.5 * n_pair, (a_pair, n_pair)
+
+
+def _active_ftc_with(monkeypatch, **fdi_changes):
+    """Make the runner build the active FTC with ``FDISettings`` changes (all else as shipped)."""
+    import dataclasses
+
+    from aftc_flight.controllers.active_ftc import ActiveFTCController
+    from aftc_flight.controllers.defaults import DEFAULT_FDI
+
+    build = runner.build_controller
+
+    def patched(name, *a, **k):
+        c = build(name, *a, **k)
+        if name != "active-ftc":
+            return c
+        return ActiveFTCController(c.model, c.allocator.config, c.dt_s,
+                                   fdi=dataclasses.replace(DEFAULT_FDI, **fdi_changes), actuator=c.actuator,
+                                   accel_filter=c.accel_filter, thresholds_rad=c.thresholds_rad,
+                                   persistence_s=c.persistence_s, clear_fraction=c.clear_fraction)
+
+    monkeypatch.setattr(runner, "build_controller", patched)
+
+
+@pytest.mark.jsbsim
+def test_compensation_after_declaration_more_than_halves_stuck_aileron_error(monkeypatch):
+    sc = _short("aileron_right_stuck", 30.0)
+    on = runner.run(sc, "active-ftc")
+    _active_ftc_with(monkeypatch, compensate_after_declaration=False)
+    off = runner.run(sc, "active-ftc")
+    for r in (on, off):
+        assert r.status == "ok"
+        assert any(e.kind == "failure_declared" and e.text.startswith("aileron_right") for e in r.events)
+        assert r.metrics["false_alarms"]["count"] == 0
+    t_decl = next(e.t_s for e in on.events if e.kind == "failure_declared")
+    assert t_decl == next(e.t_s for e in off.events if e.kind == "failure_declared")  # same flight until then
+
+    def after(r):  # μ tracking RMSE (4.31) from the declaration on
+        sel = r.time_s >= t_decl
+        err = r.signals["true_mu_deg"][sel] - r.signals["mu_cmd_deg"][sel]
+        return float(np.sqrt(np.mean(err ** 2)))
+
+    a_on, a_off = after(on), after(off)
+    assert a_on <= 0.5 * a_off, (a_on, a_off)  # measured 30 s: 0.54 vs 1.47 deg (0.37x)
+    # the other axes do not pay for it
+    for ax in ("beta_deg", "alpha_deg"):
+        assert on.metrics["tracking_rmse"][ax] <= 1.05 * off.metrics["tracking_rmse"][ax]
