@@ -16,6 +16,13 @@ load average is printed). The kernels' compile time is measured separately, in a
 empty numba cache directory, and excluded from the figures above (it is paid once per machine: the
 kernels are cached).
 
+OpenBLAS: numpy's and SciPy's bundled OpenBLAS each keep a worker thread that busy-waits for a while
+after a BLAS call (set-up and metrics of every run make some); on this 2-core machine that worker
+takes the loop's second core and slows the compiled loop from ≈ 14-15 to ≈ 24 µs/step (measured with
+/proc per-thread CPU times; the reference loop is affected less in proportion). Run with
+``OPENBLAS_NUM_THREADS=1`` to see the loop without it (the products in the kernels are 3×6, never
+threaded); the figures printed say which setting was in force.
+
 Usage: ``python benchmarks/bench_closed_loop.py [controller] [--repeat N] [--duration S] [--no-compile]``
 (``--breakdown`` prints the reference loop's per-component µs, as before).
 
@@ -201,7 +208,8 @@ def main() -> None:
     bm, cm, pm = med(rbm), med(clm), med(plm)
     print(f"scenario        : {SCENARIO.relative_to(ROOT)} ({sc.duration_s:g} s, {steps} steps, dt {dt:.6f} s), "
           f"controller {ctrl}, statuses (compiled, python) {sorted(st)}")
-    print(f"load average    : {' '.join(f'{x:.2f}' for x in os.getloadavg())} (2 cores, shared); medians of {a.repeat}")
+    print(f"load average    : {' '.join(f'{x:.2f}' for x in os.getloadavg())} (2 cores, shared); medians of {a.repeat}; "
+          f"OPENBLAS_NUM_THREADS={os.environ.get('OPENBLAS_NUM_THREADS', 'unset')}")
     print(f"bare JSBSim     : {b:10.0f} steps/s  ({1e6 / b:6.1f} us/step)")
     print(f"compiled loop   : {c:10.0f} steps/s  ({1e6 / c:6.1f} us/step); whole run() {1e6 / cw:6.1f} us/step")
     print(f"python loop     : {p:10.0f} steps/s  ({1e6 / p:6.1f} us/step); whole run() {1e6 / pw:6.1f} us/step")
