@@ -392,16 +392,17 @@ def run(scenario, controller: str, *, seed: int | None = None, sinks: Sequence =
                 d = o.diagnostics
                 for key, j in diag_cols:
                     r[j] = d.get(key, 0.0)
-        new_ev = no_events
+        new_ev = fault_ev = no_events
         if code:
             if code >= stop_any:
                 status, msg, status_t = _stop_status(code, tr, (k - 1) * dt + dt, plant)
                 break
             if code & fault_bits:
-                _fault_side_effects(code, io, wr, evb, labels, k * dt, events)
+                fault_ev = _fault_side_effects(code, io, wr, evb, labels, k * dt)
         if k == next_link_k:  # command-link windows opening/closing (their Events follow the faults')
-            events.extend(Event(k * dt, kind, label, ch, "warning" if kind == "fault_onset" else "info")
-                          for kind, label, ch in link_events.pop(k))
+            fault_ev = list(fault_ev) + [Event(k * dt, kind, label, ch,
+                                               "warning" if kind == "fault_onset" else "info")
+                                         for kind, label, ch in link_events.pop(k)]
             next_link_k = min(link_events, default=-1)
         if code:
             if code & nonfinite_bit:
@@ -425,6 +426,7 @@ def run(scenario, controller: str, *, seed: int | None = None, sinks: Sequence =
         if sinks:
             t_s = k * dt
             if block_mode:
+                pending.extend(fault_ev)
                 pending.extend(new_ev)
                 if t_s + 1e-9 >= next_block or status != STATUS_OK:
                     _deliver_block(sinks, t_grid, rec, block0, k + 1, pending)
@@ -435,9 +437,14 @@ def run(scenario, controller: str, *, seed: int | None = None, sinks: Sequence =
                 vals = dict(zip(names, row)) if map_sinks else None
                 for fn, by_row in sink_steps:
                     fn(t_s, row if by_row else vals)
+                for ev in fault_ev:  # fault onsets/ends, then the controller's Events (the reference's order)
+                    for s in sinks:
+                        s.event(ev)
                 for ev in new_ev:
                     for s in sinks:
                         s.event(ev)
+        if fault_ev:
+            events.extend(fault_ev)
         if new_ev:
             events.extend(new_ev)
         if status != STATUS_OK:
@@ -512,9 +519,10 @@ def _python_controller_step(ctrl, meas, cmd, out):
     return o
 
 
-def _fault_side_effects(code, io, wr, evb, labels, t_s, events) -> None:
-    """Fault onset/end events and the fault-property writes of this step (through the plant's checked
-    setters, as the reference injector)."""
+def _fault_side_effects(code, io, wr, evb, labels, t_s) -> list:
+    """The fault-property writes of this step (through the plant's checked setters, as the reference
+    injector); returns the step's fault onset/end Events."""
+    events: list[Event] = []
     if code & K.CODE_FAULT_EVENTS:
         for j in range(int(evb[0])):
             m, kind = int(evb[1 + 2 * j]), int(evb[2 + 2 * j])
@@ -533,6 +541,7 @@ def _fault_side_effects(code, io, wr, evb, labels, t_s, events) -> None:
             if w[K.W_FH + i]:
                 h = w[K.W_HOLD + i]
                 io.hold_at(i, None if math.isnan(h) else h)
+    return events
 
 
 def _stop_status(code, tr, t_new, plant) -> tuple[str, str, float]:
