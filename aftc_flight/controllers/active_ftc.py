@@ -74,9 +74,12 @@ Per step, for the seed's three channels c ∈ {aileron, elevator, rudder} (δa, 
    surface departing from its command ("compensation did not cancel the fault, but no surface
    departs") keeps its compensation switched off, whatever the setting. The NNAS state is not reset at
    the declaration: the estimate carried the stuck surface's fault until then and transits to the
-   remaining part through its own EKF tracking (figures in :class:`~.defaults.FDISettings`).
-   With the setting off the controller is the previous one exactly (u_m in the residual, the declared
-   channel's compensation off).
+   remaining part through its own EKF tracking in about 0.2 s; a reset was measured and is worse
+   (figures in :class:`~.defaults.FDISettings`).
+   The reported fault estimate (``fault_est_<channel>_deg``) adds back the declared surfaces' part
+   :math:`g_{in}^{-1} B (\tilde u_m - u_m)` (unfiltered), so it still shows the whole fault; the
+   compensation uses M alone. With the setting off the controller is the previous one exactly (u_m in
+   the residual, the declared channel's compensation off).
 """
 
 from __future__ import annotations
@@ -235,6 +238,11 @@ class ActiveFTCController(NDIController):
             r = [math.nan] * 3
             r_remain = [math.nan] * 3
         self.last_residual = np.array(r)
+        # step 8: the declared surfaces' part taken out of the residual, g_in^-1 B (δ_meas - u_m), added
+        # back to the reported fault estimate (diagnostics only: the compensation uses M)
+        decl = None
+        if u_res is not self._u_model and g_inv is not None:
+            decl = mul3(g_inv, (b @ (u_res - self._u_model)).tolist())
         # 2. NNAS (estimates-only fast path of the core bank), 3. detection
         est = self.nnas.step_estimates(r)
         fdi, dt, isf = self.fdi, self.dt_s, math.isfinite
@@ -298,7 +306,7 @@ class ActiveFTCController(NDIController):
         diag = self.rate_diagnostics(wc)
         r_d = [x * RAD2DEG for x in r]
         for i, (k_est, k_al, k_fl, k_r) in enumerate(self._diag_keys):
-            diag[k_est] = est[i] * RAD2DEG
+            diag[k_est] = (est[i] if decl is None else est[i] + decl[i]) * RAD2DEG
             diag[k_al] = float(alarms[i])
             diag[k_fl] = float(fc[i])
             diag[k_r] = r_d[i]

@@ -157,12 +157,16 @@ class FDISettings:
     left-rudder hardover β 0.828 → 0.778° (μ 0.528 → 0.531), seeds 1–4 β 0.81/0.85/0.72/0.90 →
     0.75/0.79/0.69/0.85° (μ within +0.016°); every other realistic case, the paper cases and the
     120 s fault-free flight (seeds 1–4, 0 false alarms either way) are unchanged, no surface being
-    declared there. NNAS estimate at the declaration (stuck aileron): mean 4.96° over the 0.3 s
+    declared there. The NNAS estimate M at the declaration (stuck aileron): mean 4.96° over the 0.3 s
     before, then mean 0.74° (max 3.9°) over the first 0.2 s after, 0.11° (range −0.39…0.51°) over
-    0.2–0.5 s, and within ±0.5° (the turbulence-driven level) from 0.5 s on: the EKF with the tracking Q
-    drops the stuck surface's part in about 0.2 s by itself. A reset of the channel's NNAS state at the
-    declaration would replace that 0.2 s transit by a jump of M (≈ 5°), which the compensation's lead
-    (gain 2.8 at high frequency) would pass to the remaining surfaces; not done.
+    0.2–0.5 s, and within ±0.5° (the turbulence-driven level) from 0.5 s on: the EKF with the tracking
+    Q drops the stuck surface's part in about 0.2 s by itself. The reported ``fault_est`` (M plus the
+    declared surface's part) then reads 3.88–3.90° from 0.5 s on as with the setting off, with a peak
+    of 8.1° in the first 0.2 s (the transit). Not adopted: resetting the channel's NNAS state to its
+    initial values at the declaration (measured with the lead's derivative held across the reset):
+    stuck aileron μ 0.610° (seeds 1–4 0.59–0.69°) and hardover β 0.788° (seeds 1–4 0.69–0.87°), worse
+    than without the reset (0.571°, 0.50–0.56°; 0.778°, 0.69–0.85°): the fresh network's start-up
+    (θ0 = (2, 2, 2)) costs more than the 0.2 s transit it replaces.
     """
 
     channels: tuple[str, ...] = ("aileron", "elevator", "rudder")

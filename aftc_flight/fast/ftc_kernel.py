@@ -83,9 +83,9 @@ State array ``Sf`` (:data:`N_SF_BASE` + 2 × ``Pf[PF_SACT_LEN]``, updated in pla
 ``SF_U_NOM_MODEL``     194     ... for the nominal command (6)
 ``SF_RESID``           200     last residual r (3)
 ``SF_COMP_OFF``        203     channel's compensation (4.29) switched off (3)
-``SF_TMP``             206     scratch of one step (``N_TMP`` = 156; no meaning between steps)
-``SF_ACT_CMD``         362     actuator model of the command sent
-``SF_ACT_NOM``         362+L   actuator model of the nominal command (L = ``Pf[PF_SACT_LEN]``)
+``SF_TMP``             206     scratch of one step (``N_TMP`` = 168; no meaning between steps)
+``SF_ACT_CMD``         374     actuator model of the command sent
+``SF_ACT_NOM``         374+L   actuator model of the nominal command (L = ``Pf[PF_SACT_LEN]``)
 =====================  ======  ==============================================================
 
 Flags ``flags`` (:data:`N_FLAGS`, written every step; 0/1 flags and the values the messages print)
@@ -209,7 +209,10 @@ T_UM = 135
 T_ZERO3 = 141
 T_URES = 144
 T_URES_NOM = 150
-N_TMP = 156
+T_UDIFF = 156
+T_BDIFF = 162
+T_DECL = 165
+N_TMP = 168
 SF_ACT_CMD = SF_TMP + N_TMP
 N_SF_BASE = SF_ACT_CMD
 
@@ -496,6 +499,7 @@ def active_ftc_step(pn, sn, pf, sf, meas, cmd, out, flags):
     bn = sf[SF_TMP + T_BN:SF_TMP + T_BN + 3]
     u_res = sf[SF_U_MODEL:SF_U_MODEL + N_SURF]
     u_res_nom = sf[SF_U_NOM_MODEL:SF_U_NOM_MODEL + N_SURF]
+    declared = False
     if pf[PF_COMP_AFTER] != 0.0:
         any_failed = False
         for j in range(N_SURF):
@@ -513,6 +517,7 @@ def active_ftc_step(pn, sn, pf, sf, meas, cmd, out, flags):
                     urn[j] = u_res_nom[j]
             u_res = ur
             u_res_nom = urn
+            declared = True
     np.dot(b, u_res, bu)
     np.dot(b, u_res_nom, bn)
     pp = sf[SF_TMP + T_PP:SF_TMP + T_PP + 6]
@@ -544,6 +549,16 @@ def active_ftc_step(pn, sn, pf, sf, meas, cmd, out, flags):
             r_rem[i] = math.nan
     for i in range(3):
         sf[SF_RESID + i] = r[i]
+    # step 8: the declared surfaces' part g_in^-1 B (δ_meas - u_m), added to the reported estimate only
+    decl = sf[SF_TMP + T_DECL:SF_TMP + T_DECL + 3]
+    declared = declared and inv_ok
+    if declared:
+        ud = sf[SF_TMP + T_UDIFF:SF_TMP + T_UDIFF + N_SURF]
+        for j in range(N_SURF):
+            ud[j] = u_res[j] - sf[SF_U_MODEL + j]
+        bd = sf[SF_TMP + T_BDIFF:SF_TMP + T_BDIFF + 3]
+        np.dot(b, ud, bd)
+        nk.mul3(g_inv, bd, decl)
     # 2. NNAS, 3. detection
     est = sf[SF_TMP + T_EST:SF_TMP + T_EST + 3]
     err = fk.nnas_bank_step(pf[PF_NNAS:PF_NNAS + 9], sf[SF_NNAS:SF_NNAS + 57], r, est)
@@ -673,7 +688,7 @@ def active_ftc_step(pn, sn, pf, sf, meas, cmd, out, flags):
     out[O_THROTTLE] = nk.throttle(pn, sn, meas, cmd)
     for i in range(3):
         out[O_WCMD + i] = wc[i]
-        out[O_FAULT_EST + i] = est[i]
+        out[O_FAULT_EST + i] = est[i] + decl[i] if declared else est[i]
         out[O_ALARM + i] = alarms[i]
         out[O_FAILED + i] = sf[SF_FAILED_CH + i]
         out[O_RESIDUAL + i] = r[i]

@@ -423,7 +423,7 @@ def test_pack_mid_run_continues_like_the_reference(recorded):
 
 def _replay_reference(make_fresh, steps, **fdi_changes):
     """The Python reference on the recorded inputs with FDISettings changes; returns the controller and
-    per step (t, residual, surface command)."""
+    per step (t, residual, surface command, reported aileron fault estimate in deg)."""
     import dataclasses
 
     from aftc_flight.controllers.active_ftc import ActiveFTCController
@@ -437,7 +437,7 @@ def _replay_reference(make_fresh, steps, **fdi_changes):
     rows = []
     for m, cmd, _, _ in steps:
         o = ref.step(m, cmd)
-        rows.append((m.t_s, ref.last_residual.copy(), o.surf_cmd_rad.copy()))
+        rows.append((m.t_s, ref.last_residual.copy(), o.surf_cmd_rad.copy(), o.diagnostics["fault_est_aileron_deg"]))
     return ref, rows
 
 
@@ -454,7 +454,7 @@ def test_declared_surface_is_modelled_and_compensation_stays_on(recorded):
     for c in (on, off):
         assert c._surf_failed == [False, True, False, False, False, False] and c._failed_ch[0]
     assert on._comp_off == [False, False, False] and off._comp_off == [True, False, False]
-    after = [k for k, (t, _, _) in enumerate(rows_on) if t > t_decl + 0.2]
+    after = [k for k, row in enumerate(rows_on) if row[0] > t_decl + 0.2]
     assert len(after) > 50
     r_on = np.array([rows_on[k][1][0] for k in after])
     r_off = np.array([rows_off[k][1][0] for k in after])
@@ -462,8 +462,14 @@ def test_declared_surface_is_modelled_and_compensation_stays_on(recorded):
     assert np.sqrt(np.mean(r_off ** 2)) > math.radians(2.0)  # the stuck surface still in the residual
     du = max(float(np.max(np.abs(rows_on[k][2] - rows_off[k][2]))) for k in after)
     assert du > math.radians(0.1)
-    before = [k for k, (t, _, _) in enumerate(rows_on) if t < t_decl]
+    before = [k for k, row in enumerate(rows_on) if row[0] < t_decl]
     assert all(np.array_equal(rows_on[k][2], rows_off[k][2]) for k in before)  # identical until then
+    # the reported estimate adds the declared surface's part back: it still shows the whole fault
+    late = [k for k, row in enumerate(rows_on) if row[0] > t_decl + 0.5]
+    fe_on = np.array([rows_on[k][3] for k in late])
+    fe_off = np.array([rows_off[k][3] for k in late])
+    assert np.median(np.abs(fe_off)) > 2.0
+    assert np.median(np.abs(fe_on - fe_off)) < 0.2 * np.median(np.abs(fe_off))
 
 
 @pytest.mark.jsbsim
