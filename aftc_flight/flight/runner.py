@@ -266,10 +266,11 @@ def run(scenario, controller: str, *, seed: int | None = None, sinks: Sequence =
             status, msg, status_t = STATUS_DIVERGED, "non-finite controller output", t_s
             u = np.clip(np.nan_to_num(u), u_min, u_max)
             ul = u.tolist()
+        fault_events = []  # onsets/ends of scripted and injected faults: to the result and the sinks
         for inj in pollers:
             for f in inj.poll_injections(t_s):
-                events.extend(injector.inject(f, t_s, sensors))
-        events.extend(injector.apply(k, t_s, u))
+                fault_events.extend(injector.inject(f, t_s, sensors))
+        fault_events.extend(injector.apply(k, t_s, u))
         io.set_surfaces(injector.command(k, u))  # through the command links (u itself without one)
         io.set_throttle(out.throttle_cmd)
         # -- record --
@@ -304,6 +305,11 @@ def run(scenario, controller: str, *, seed: int | None = None, sinks: Sequence =
             vals = dict(zip(names, row)) if map_sinks else None
             for fn, by_row in sink_steps:
                 fn(t_s, row if by_row else vals)
+        if fault_events:
+            events.extend(fault_events)
+            for ev in fault_events:
+                for s in sinks:
+                    s.event(ev)
         if pop is not None:
             for ev in pop():
                 events.append(ev)
