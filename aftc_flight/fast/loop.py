@@ -43,6 +43,9 @@ from . import loop_kernel as K
 from . import sensor_kernel as SK
 
 ENGINE = "compiled"
+#: whether fault onset/end Events also go to the sinks (False: the reference runner's behaviour at 93c0b30,
+#: where only the controller's Events do; an uncommitted runner change delivers them too)
+FAULT_EVENTS_TO_SINKS = False
 #: controllers whose control law runs inside the step kernel
 COMPILED_CONTROLLERS = ("ndi", "active-ftc")
 
@@ -426,7 +429,8 @@ def run(scenario, controller: str, *, seed: int | None = None, sinks: Sequence =
         if sinks:
             t_s = k * dt
             if block_mode:
-                pending.extend(fault_ev)
+                if FAULT_EVENTS_TO_SINKS:
+                    pending.extend(fault_ev)
                 pending.extend(new_ev)
                 if t_s + 1e-9 >= next_block or status != STATUS_OK:
                     _deliver_block(sinks, t_grid, rec, block0, k + 1, pending)
@@ -437,9 +441,12 @@ def run(scenario, controller: str, *, seed: int | None = None, sinks: Sequence =
                 vals = dict(zip(names, row)) if map_sinks else None
                 for fn, by_row in sink_steps:
                     fn(t_s, row if by_row else vals)
-                for ev in fault_ev:  # fault onsets/ends, then the controller's Events (the reference's order)
-                    for s in sinks:
-                        s.event(ev)
+                # sinks get the controller's Events; fault onsets/ends go to the result only (as the
+                # reference runner at 93c0b30; FAULT_EVENTS_TO_SINKS below switches that)
+                if FAULT_EVENTS_TO_SINKS:
+                    for ev in fault_ev:
+                        for s in sinks:
+                            s.event(ev)
                 for ev in new_ev:
                     for s in sinks:
                         s.event(ev)
