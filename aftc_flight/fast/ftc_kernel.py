@@ -51,7 +51,8 @@ Parameter array ``Pf`` (:data:`N_PF`, read only)
 ``PF_SYNC``        105     sync filter coefficients (6)
 ``PF_SACT_LEN``    111     length of one actuator-model state
 ``PF_COMP_AFTER``  112     1.0: ``FDISettings.compensate_after_declaration`` (step 8 of the reference)
-``PF_ACT``         113     actuator-model parameters (``N_PACT(6)`` = 19, :mod:`.ndi_kernel`)
+``PF_SOURCE_ID``   113     :data:`SOURCE_ID` at packing (stale-cache guard, see below)
+``PF_ACT``         114     actuator-model parameters (``N_PACT(6)`` = 19, :mod:`.ndi_kernel`)
 =================  ======  ===================================================================
 
 State array ``Sf`` (:data:`N_SF_BASE` + 2 × ``Pf[PF_SACT_LEN]``, updated in place)
@@ -107,15 +108,32 @@ Flags ``flags`` (:data:`N_FLAGS`, written every step; 0/1 flags and the values t
                            2 surface ``F_AN_SURF`` declared, 3 surface already declared (3)
 ``F_AN_SURF``      45      surface index of that declaration (3)
 ``F_ERROR``        48      0, or 1 NNAS non-finite (raise mode), 2/4/5 non-finite input of the M /
-                           surface / gain detector, 3 non-finite ganged demand (``compensate_deflection``)
+                           surface / gain detector, 3 non-finite ganged demand (``compensate_deflection``),
+                           6 stale compiled code (``Pf[PF_SOURCE_ID]`` ≠ the compiled :data:`SOURCE_ID`)
 ``F_ERROR_CH``     49      channel of that error
 ``F_ERROR_VAL``    50      the offending value (NNAS: the residual)
 =================  ======  ===================================================================
+
+Stale-cache guard
+-----------------
+numba's on-disk cache (``cache=True``) is invalidated by a change of the file that defines the
+cached function only, not of the modules whose functions it inlines: after an edit of this file a
+cached :func:`aftc_flight.fast.loop_kernel.step_ftc` (or, after an edit of :mod:`.ndi_kernel`,
+:mod:`.fdi_kernel`, ..., a cached :func:`active_ftc_step`) keeps running the old code on the new
+array layout, i.e. wrong numbers without any error. :data:`SOURCE_ID` (CRC-32 of the kernel's
+source files) is a global constant frozen into the compiled code and also packed into
+``Pf[PF_SOURCE_ID]``; compiled code older than the sources finds a different value and stops with
+``F_ERROR`` = 6, which :meth:`CompiledActiveFTC.raise_for_flags` turns into a one-line error naming
+the cache to delete. At import, this module drops its own cache files when the sources changed
+since they were written (stamp ``__pycache__/ftc_kernel.source_id``), so only caches of other
+modules that inline this kernel can trigger the error.
 """
 
 from __future__ import annotations
 
 import math
+import zlib
+from pathlib import Path
 
 import numba
 import numpy as np
@@ -128,6 +146,44 @@ from .layout import (M_PDOT, M_SURF, N_CMD, N_MEAS, N_OUT, N_SURF, O_ALARM, O_FA
                      O_RESIDUAL, O_SURF, O_THROTTLE, O_WCMD)
 
 RAD2DEG = 180.0 / math.pi
+
+#: source files compiled into :func:`active_ftc_step` (this module and every kernel module it calls)
+SOURCE_FILES = ("ftc_kernel.py", "fdi_kernel.py", "ndi_kernel.py", "alloc_kernel.py", "onboard_kernel.py",
+                "layout.py")
+
+
+def _source_id() -> float:
+    """CRC-32 of :data:`SOURCE_FILES` (an exact float)."""
+    here = Path(__file__).resolve().parent
+    crc = 0
+    for name in SOURCE_FILES:
+        crc = zlib.crc32((here / name).read_bytes(), crc)
+    return float(crc)
+
+
+SOURCE_ID = _source_id()
+
+
+def _drop_own_stale_cache() -> None:
+    """Delete this module's numba cache files when :data:`SOURCE_ID` differs from the stamp written with
+    them (a dependency changed); best effort: an unwritable cache leaves the guard to report it."""
+    cache = Path(__file__).resolve().parent / "__pycache__"
+    stamp = cache / "ftc_kernel.source_id"
+    try:
+        if stamp.read_text() == repr(SOURCE_ID):
+            return
+    except OSError:
+        pass
+    try:
+        for f in list(cache.glob("ftc_kernel.*.nbi")) + list(cache.glob("ftc_kernel.*.nbc")):
+            f.unlink(missing_ok=True)
+        cache.mkdir(exist_ok=True)
+        stamp.write_text(repr(SOURCE_ID))
+    except OSError:
+        pass
+
+
+_drop_own_stale_cache()
 
 PF_DT, PF_A_DET, PF_LEAD_ON, PF_A_LEAD, PF_LEAD, PF_ISO_ONLY, PF_SURF_MON = 0, 1, 2, 3, 4, 5, 6
 PF_GAIN_ON, PF_GAIN_W, PF_XMIN2, PF_MISMATCH, PF_FAIL_FRAMES, PF_REALLOC, PF_HAS_SYNC = 7, 8, 9, 10, 11, 12, 13
@@ -142,7 +198,8 @@ PF_AN = 101
 PF_SYNC = 105
 PF_SACT_LEN = 111
 PF_COMP_AFTER = 112
-PF_ACT = 113
+PF_SOURCE_ID = 113
+PF_ACT = 114
 N_PF = PF_ACT + nk.N_PACT(N_SURF)
 
 SF_NNAS = 0
@@ -236,7 +293,7 @@ F_ERROR_VAL = 50
 N_FLAGS = 51
 
 AN_NONE, AN_NO_REALLOC, AN_DECLARED, AN_ALREADY = 0, 1, 2, 3
-ERR_NNAS, ERR_DETECTOR, ERR_COMPENSATE, ERR_SURF_DETECTOR, ERR_GAIN_DETECTOR = 1, 2, 3, 4, 5
+ERR_NNAS, ERR_DETECTOR, ERR_COMPENSATE, ERR_SURF_DETECTOR, ERR_GAIN_DETECTOR, ERR_STALE = 1, 2, 3, 4, 5, 6
 
 
 # ------------------------------------------------------------------ packing (Python side)
@@ -297,6 +354,7 @@ def pack_active_ftc(ctrl) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarra
     pf[PF_SYNC:PF_SYNC + 6] = p_sy
     pf[PF_SACT_LEN] = lact
     pf[PF_COMP_AFTER] = 1.0 if fdi.compensate_after_declaration else 0.0
+    pf[PF_SOURCE_ID] = SOURCE_ID
     pf[PF_ACT:PF_ACT + pa_act.shape[0]] = pa_act
     sf = np.zeros(N_SF_BASE + 2 * lact)
     sf[SF_NNAS:SF_NNAS + 57] = s_nn
@@ -484,6 +542,9 @@ def active_ftc_step(pn, sn, pf, sf, meas, cmd, out, flags):
     """
     for k in range(N_FLAGS):
         flags[k] = 0.0
+    if pf[PF_SOURCE_ID] != SOURCE_ID:  # compiled from older sources than the packing (stale cache)
+        flags[F_ERROR] = ERR_STALE
+        return
     t_s = meas[0]
     wc = sf[SF_TMP + T_WC:SF_TMP + T_WC + 3]
     nk.rate_command(pn, sn, meas, cmd, wc)
@@ -776,6 +837,10 @@ class CompiledActiveFTC:
         if code == 0:
             return
         i = int(flags[F_ERROR_CH])
+        if code == ERR_STALE:
+            raise RuntimeError("compiled active-FTC kernel is older than aftc_flight/fast sources (stale numba "
+                               "cache of a module that inlines it): delete aftc_flight/fast/__pycache__/*.nbi "
+                               "and *.nbc (or NUMBA_CACHE_DIR) and rerun")
         if code == ERR_NNAS:
             raise ValueError(f"NNASBank.step_estimates: non-finite residual or state on channel {i} "
                              f"(residual {float(flags[F_ERROR_VAL])!r})")
