@@ -43,9 +43,9 @@ from . import loop_kernel as K
 from . import sensor_kernel as SK
 
 ENGINE = "compiled"
-#: whether fault onset/end Events also go to the sinks (False: the reference runner's behaviour at 93c0b30,
-#: where only the controller's Events do; an uncommitted runner change delivers them too)
-FAULT_EVENTS_TO_SINKS = False
+#: whether fault onset/end Events also go to the sinks (the reference runner does since 4158ece; before it,
+#: only the controller's Events did)
+FAULT_EVENTS_TO_SINKS = True
 #: controllers whose control law runs inside the step kernel
 COMPILED_CONTROLLERS = ("ndi", "active-ftc")
 
@@ -441,8 +441,7 @@ def run(scenario, controller: str, *, seed: int | None = None, sinks: Sequence =
                 vals = dict(zip(names, row)) if map_sinks else None
                 for fn, by_row in sink_steps:
                     fn(t_s, row if by_row else vals)
-                # sinks get the controller's Events; fault onsets/ends go to the result only (as the
-                # reference runner at 93c0b30; FAULT_EVENTS_TO_SINKS below switches that)
+                # the step's fault onsets/ends, then the controller's Events (the reference's order)
                 if FAULT_EVENTS_TO_SINKS:
                     for ev in fault_ev:
                         for s in sinks:
