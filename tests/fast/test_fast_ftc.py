@@ -512,3 +512,44 @@ def test_stale_compiled_kernel_is_refused(recorded):
     assert "\n" not in str(err.value) and c.flags[F.F_ERROR] == F.ERR_STALE
     c.Pf[F.PF_SOURCE_ID] = F.SOURCE_ID  # the same step with matching sources is the reference's
     np.testing.assert_array_equal(c.step(m, cmd).surf_cmd_rad, ref_out.surf_cmd_rad)
+
+
+@pytest.mark.jsbsim
+@pytest.mark.parametrize("keep", [True, False])
+def test_analyzer_on_an_already_declared_surface(recorded, keep):
+    """Algorithm 1 (tolerance 1e-9 rad, 1.0 s: later than the position monitor's 0.5 s) declares the
+    aileron channel after aileron_right was declared: with compensate_after_declaration the channel
+    keeps its compensation (its fault is the declared surface's, now modelled), without it stays off.
+    Kernel and reference: same commands, flags and Events."""
+    import dataclasses
+
+    from aftc_flight.controllers.active_ftc import ActiveFTCController
+    from aftc_flight.controllers.defaults import DEFAULT_FDI
+    from aftc_flight.fast.ftc_kernel import CompiledActiveFTC
+
+    make_fresh, steps, _ = recorded["right_aileron_stuck"]
+    ref0 = make_fresh()
+    fdi = dataclasses.replace(DEFAULT_FDI, compensate_after_declaration=keep)
+    kw = dict(fdi=fdi, actuator=ref0.actuator, accel_filter=ref0.accel_filter, thresholds_rad=ref0.thresholds_rad)
+    ctrls = []
+    for _ in range(2):
+        c = ActiveFTCController(ref0.model, ref0.allocator.config, ref0.dt_s, **kw)
+        c.reset(*make_fresh.reset_args)
+        c.analyzer = FaultAnalyzer(np.full(3, 1e-9), 1.0, c.dt_s,
+                                   on_failure=lambda i, t, c=c: (c._pending.append(i), hits.append(t)),
+                                   names=c.channels)
+        ctrls.append(c)
+    hits: list = []
+    ref, got = ctrls[0], CompiledActiveFTC.from_controller(ctrls[1])
+    du = 0.0
+    ev_ref, ev_got = [], []
+    for m, cmd, _, _ in steps:
+        a, b = ref.step(m, cmd), got.step(m, cmd)
+        du = max(du, float(np.max(np.abs(a.surf_cmd_rad - b.surf_cmd_rad))))
+        ev_ref += ref.pop_events()
+        ev_got += got.pop_events()
+    t_decl = [e.t_s for e in ev_ref if e.kind == "failure_declared"]
+    assert len(t_decl) == 1 and hits and hits[0] > t_decl[0]  # the analyzer came second, no new Event
+    assert ref._failed_ch[0] and ref._surf_failed[1]
+    assert ref._comp_off == [not keep, False, False]
+    assert du <= 1e-9 and ev_got == ev_ref

@@ -15,7 +15,7 @@
   more than halves active FTC's μ RMSE against the seed's switch-off (full 40 s run: 0.57 vs 1.31°;
   from the declaration on, in the 30 s window of the test: 0.54 vs 1.47°).
 
-About 15 s on this machine (twelve runs of 20-30 s of flight).
+About 3 s on this machine with the compiled loop (twelve runs of 20-30 s of flight).
 """
 
 from pathlib import Path
