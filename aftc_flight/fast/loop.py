@@ -21,6 +21,12 @@ own Generator (noise, spike) likewise. Fault shapes are evaluated once on the st
 link faults through their precomputed source indices (:mod:`aftc_flight.flight.links`); JSBSim fault
 properties are written only on the steps where they change.
 
+Speed (benchmarks/bench_closed_loop.py, paper aileron, active FTC, 2 shared cores): ≈ 15 µs per step
+against 5.2 µs of bare JSBSim stepping (ratio ≈ 0.34) with ``OPENBLAS_NUM_THREADS=1``; with the default
+OpenBLAS thread pools a busy-waiting worker thread takes the second core and the loop costs ≈ 24 µs
+(the kernels' BLAS products are 3×6: one thread is all they use). Kernels compile once per machine
+(≈ 40 s with an empty numba cache; ≈ 0.3-0.5 s to load from the cache in a new process).
+
 Controllers: ``ndi`` runs :func:`~aftc_flight.fast.ndi_kernel.ndi_step` inside the step kernel;
 ``active-ftc`` runs the active-FTC kernel when :mod:`aftc_flight.fast.ftc_kernel` provides it; any other
 controller (or ``python_controller=True``) runs its Python class between two compiled halves of the
