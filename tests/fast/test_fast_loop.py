@@ -379,3 +379,14 @@ def test_a_replaced_controller_method_is_flown_by_python_not_by_the_kernel(monke
     assert ref.status == "diverged" and 1.0 < ref.status_time_s < 1.1
     _assert_same(ref, fast)
     assert fast.metrics["status"] == "diverged"
+
+
+@pytest.mark.parametrize("controller", ["indi", "adaptive-ftc"])
+def test_python_controllers_between_the_compiled_halves_equal_reference(controller):
+    sc = _sc("realistic/aileron_bias_step.yaml", 12.5)  # noise, gusts, filtered gyro, a fault at 12 s
+    assert loop.covers(sc, controller) == f"controller {controller} has no compiled kernel"
+    sink = _Capture()
+    ref = _ref(sc, controller, seed=5)
+    fast = loop.run(sc, controller, seed=5, sinks=[sink], python_controller=True)
+    _assert_same(ref, fast)
+    assert sink.meta.extra["controller_engine"] == "python"
