@@ -61,10 +61,11 @@ def test_compiled_loop_blocks_make_the_per_step_recording(tmp_path):
             last_block_t = t
         else:
             assert t <= last_block_t + 1e-9
-    # the loop hands sinks the controller's events (detections, isolation, ...), not the scripted
-    # fault onsets (as the Python runner does)
+    # the loop hands sinks every event of the run (scripted fault onsets/ends and the controller's
+    # detections, isolation, ...), as the Python runner does
     delivered = [t for k, t in log.order if k == "event"]
-    assert delivered == [e.t_s for e in res.events if e.kind not in ("fault_onset", "fault_end")]
+    assert delivered == [e.t_s for e in res.events]
+    assert any(e.kind == "fault_onset" for e in res.events)
     data, _ = read_rrd(tmp_path / "block.rrd")
     fdi = data["/active-ftc/fdi/aileron"]
     vals = np.array(fdi["Scalars:scalars"])
