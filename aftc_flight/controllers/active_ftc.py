@@ -265,7 +265,8 @@ class ActiveFTCController(NDIController):
                                              f"{abs(md[i]) * RAD2DEG:.2f} deg filtered)", c, "warning"))
                 elif prev[i] and not alarms[i]:
                     self.events.append(Event(t_s, "clear", f"alarm cleared on {c}", c))
-            iso = sorted(self.detector.isolated_names)
+            # isolated: the channels alarmed by any detector (M, surface position, gain monitors)
+            iso = sorted(c for c, on in zip(self.channels, alarms) if on)
             self.events.append(Event(t_s, "isolation", "isolated: " + (", ".join(iso) or "none")))
         self._prev_alarm = alarms
         # 5. fault analyzer (Algorithm 1)

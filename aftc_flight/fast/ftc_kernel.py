@@ -97,7 +97,7 @@ Flags ``flags`` (:data:`N_FLAGS`, written every step; 0/1 flags and the values t
 ``F_ALARM_OFF``    4       alarm cleared on channel i (3)
 ``F_MDET``         7       filtered M of channel i at this step (rad, 3)
 ``F_ISO``          10      1.0: the alarm vector changed (isolation Event)
-``F_ISO_MASK``     11      bit i set: the M detector alarms on channel i
+``F_ISO_MASK``     11      bit i set: channel i alarms (any detector), set on an alarm change
 ``F_SURF_ON``      12      surface j's position alarm raised (6)
 ``F_SURF_E``       18      surface j's filtered position residual (rad, 6)
 ``F_SURF_DECL``    24      surface j declared by the surface monitor (6)
@@ -644,11 +644,6 @@ def active_ftc_step(pn, sn, pf, sf, meas, cmd, out, flags):
         flags[F_ERROR] = ERR_DETECTOR
         flags[F_ERROR_CH] = err - 1
         return
-    mask = 0
-    for i in range(3):
-        if alarms[i] != 0.0:
-            mask += 1 << i
-    flags[F_ISO_MASK] = mask
     if pf[PF_SURF_MON] != 0.0:
         err = _surface_monitor(pf, sf, t_s, meas, alarms, flags)
         if err:
@@ -676,6 +671,11 @@ def active_ftc_step(pn, sn, pf, sf, meas, cmd, out, flags):
                 flags[F_ALARM_ON + i] = 1.0
             elif sf[SF_PREV_ALARM + i] != 0.0 and alarms[i] == 0.0:
                 flags[F_ALARM_OFF + i] = 1.0
+        mask = 0  # the isolated set: channels alarmed by any detector (M, position, gain monitors)
+        for i in range(3):
+            if alarms[i] != 0.0:
+                mask += 1 << i
+        flags[F_ISO_MASK] = mask
         flags[F_ISO] = 1.0
         flags[F_ANY] += 1.0
     for i in range(3):
