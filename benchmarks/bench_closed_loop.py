@@ -26,8 +26,12 @@ threaded); the figures printed say which setting was in force.
 Usage: ``python benchmarks/bench_closed_loop.py [controller] [--repeat N] [--duration S] [--no-compile]``
 (``--breakdown`` prints the reference loop's per-component µs, as before).
 
-Measured: see the figures printed and the flight part's note (numbers depend on the load of this
-shared 2-core machine).
+Measured (14:40 UTC, load average 1.8-2.0, medians of 7, 4801 steps, active FTC): bare JSBSim 5.0 µs/step;
+with ``OPENBLAS_NUM_THREADS=1`` compiled loop 14.2 µs/step (ratio 0.351, CPU-time ratio 0.351, median
+window 0.333; whole run() 17.1 µs/step, 0.291), Python loop 169.5 µs/step (0.029); with the default
+OpenBLAS threads compiled 24.5 µs/step (0.203; median window 14.6 µs, 0.328). NDI, 15 s, with
+``OPENBLAS_NUM_THREADS=1``: compiled 11.8 µs/step (0.425). Compile with an empty numba cache 40.8 s;
+first call with a warm cache 0.3-0.5 s.
 """
 
 from __future__ import annotations
