@@ -41,8 +41,13 @@ from pathlib import Path
 from types import FrameType
 from typing import Any, Callable, Iterator, Sequence
 
-from aftc_flight import plants
-from aftc_flight.runtime import (
+# Single-threaded BLAS unless the user chose otherwise, before numpy is first imported: every matrix
+# here is 3x6 to 10x10, never worth a thread, and OpenBLAS's busy-waiting worker thread otherwise takes
+# the second core from the loop (compiled YF-22 loop 24 -> 14 us/step; benchmarks/bench_closed_loop.py).
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+
+from aftc_flight import plants  # noqa: E402  (after the BLAS setting)
+from aftc_flight.runtime import (  # noqa: E402
     STATUS_CRASHED,
     STATUS_DIVERGED,
     STATUS_ERROR,

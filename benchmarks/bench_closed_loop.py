@@ -21,7 +21,10 @@ after a BLAS call (set-up and metrics of every run make some); on this 2-core ma
 takes the loop's second core and slows the compiled loop from ≈ 14-15 to ≈ 24 µs/step (measured with
 /proc per-thread CPU times; the reference loop is affected less in proportion). Run with
 ``OPENBLAS_NUM_THREADS=1`` to see the loop without it (the products in the kernels are 3×6, never
-threaded); the figures printed say which setting was in force.
+threaded); the figures printed say which setting was in force. The ``aftc-flight`` CLI sets
+``OPENBLAS_NUM_THREADS=1`` by default (unless the environment sets it), and so does this script, so that
+it measures what the CLI runs; ``OPENBLAS_NUM_THREADS=2 python benchmarks/bench_closed_loop.py`` shows
+the threaded figure.
 
 Usage: ``python benchmarks/bench_closed_loop.py [controller] [--repeat N] [--duration S] [--no-compile]``
 (``--breakdown`` prints the reference loop's per-component µs, as before).
@@ -36,10 +39,13 @@ first call with a warm cache 0.3-0.5 s.
 
 from __future__ import annotations
 
+import os
+
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")  # as the CLI does (see the docstring), before numpy
+
 import argparse
 import collections
 import inspect
-import os
 import statistics
 import subprocess
 import sys

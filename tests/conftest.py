@@ -1,4 +1,9 @@
 import importlib.util
+import os
+
+# single-threaded BLAS as the CLI sets it (aftc_flight/cli.py): tiny matrices, and OpenBLAS's
+# busy-waiting worker thread would take the second core from the tests
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 import pytest
 

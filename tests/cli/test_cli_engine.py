@@ -71,3 +71,18 @@ def test_yf22_runner_engine_choice_and_fallback_reason():
     assert "indi" in sink.meta.extra["engine_fallback"]
     with pytest.raises(ValueError, match="engine must be one of"):
         runner.run(sc, "ndi", engine="fortran")
+
+
+@pytest.mark.parametrize("given, expected", [(None, "1"), ("3", "3")])
+def test_cli_defaults_to_single_threaded_blas_unless_set(given, expected):
+    import os
+    import subprocess
+    import sys
+
+    env = {k: v for k, v in os.environ.items() if k != "OPENBLAS_NUM_THREADS"}
+    if given is not None:
+        env["OPENBLAS_NUM_THREADS"] = given
+    code = ("import os, sys; import aftc_flight.cli; "
+            "assert 'numpy' in sys.modules; print(os.environ['OPENBLAS_NUM_THREADS'])")
+    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == expected
