@@ -27,6 +27,8 @@ import math
 
 import numba
 
+from aftc_flight.fast.fdi_kernel import nnas_channel_update
+
 #: per-channel NNAS state row length (core fast-path layout)
 NNAS_STATE_LEN = 18
 #: detector change codes written by :func:`detector_step`
@@ -40,73 +42,17 @@ def nnas_update(st, r, eta, r_floor):
     Seed (3.4)-(3.6) (network), (3.12) (gradient H at θ(k-1)), (3.11) (innovation variance,
     floored at ``r_floor`` in the gain), (3.10) (EKF: :math:`K = PH/(H^TPH+R)`,
     :math:`\theta^+ = \theta + \eta K e`, :math:`P^+ = P - K H^T P + \mathrm{diag}(Q)`), (3.22)
-    (output for k+1). ``ok`` is False when the residual or the updated state is not finite: the
-    state is then left unchanged and the held estimate ``M(k)`` is returned (the core's hold policy).
+    (output for k+1): the flight stack's kernel
+    :func:`aftc_flight.fast.fdi_kernel.nnas_channel_update` on the row ``st`` (one copy of the maths
+    for every plant). ``ok`` is False when the residual or the updated state is not finite: the state
+    is then left unchanged and the held estimate ``M(k)`` is returned (the core's hold policy).
     """
     if not math.isfinite(r):
         return False, st[16]
-    w = st[0]
-    v1 = st[1]
-    v2 = st[2]
-    p00 = st[3]
-    p01 = st[4]
-    p02 = st[5]
-    p11 = st[6]
-    p12 = st[7]
-    p22 = st[8]
-    R = st[9]
-    k = st[10]
-    mp = st[11]
-    ep = st[12]
-    q0 = st[13]
-    q1 = st[14]
-    q2 = st[15]
-    Mc = st[16]
-    sc = st[17]
-    e = r - Mc
-    wds = w * (0.5 * (1.0 - sc * sc))
-    h1 = wds * mp                              # (3.12) at θ(k-1), h0 = σ(Z(k)) = sc
-    h2 = wds * ep
-    k += 1.0
-    R = R + (e * e - R) / k                    # (3.11)
-    Rb = R if R > r_floor else r_floor
-    a0 = p00 * sc + p01 * h1 + p02 * h2        # P H
-    a1 = p01 * sc + p11 * h1 + p12 * h2
-    a2 = p02 * sc + p12 * h1 + p22 * h2
-    inv = 1.0 / ((sc * a0 + h1 * a1 + h2 * a2) + Rb)
-    g = eta * e * inv                          # (3.10)
-    nw = w + g * a0
-    nv1 = v1 + g * a1
-    nv2 = v2 + g * a2
-    b0 = a0 * inv
-    b1 = a1 * inv
-    b2 = a2 * inv
-    n00 = p00 - a0 * b0 + q0
-    n01 = p01 - a0 * b1
-    n02 = p02 - a0 * b2
-    n11 = p11 - a1 * b1 + q1
-    n12 = p12 - a1 * b2
-    n22 = p22 - a2 * b2 + q2
-    s = math.tanh(0.5 * (nv1 * Mc + nv2 * e))  # (3.6), (3.4) for k+1
-    Mn = nw * s                                # (3.22)
-    if not math.isfinite(Mn + nw + nv1 + nv2 + n00 + n01 + n02 + n11 + n12 + n22 + R):
-        return False, Mc
-    st[0] = nw
-    st[1] = nv1
-    st[2] = nv2
-    st[3] = n00
-    st[4] = n01
-    st[5] = n02
-    st[6] = n11
-    st[7] = n12
-    st[8] = n22
-    st[9] = R
-    st[10] = k
-    st[11] = Mc
-    st[12] = e
-    st[16] = Mn
-    st[17] = s
-    return True, Mn
+    m_next = nnas_channel_update(st, 0, r, eta, r_floor)
+    if not math.isfinite(m_next):
+        return False, st[16]
+    return True, m_next
 
 
 @numba.njit(cache=True)
