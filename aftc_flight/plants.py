@@ -2,12 +2,16 @@
 
 Each plant's runner module exposes
 
-``run(scenario, controller, *, seed, sinks=(), should_stop=lambda: False, progress=None) -> RunResult``
+``run(scenario, controller, *, seed, sinks=(), should_stop=lambda: False, progress=None,
+engine="auto") -> RunResult``
 
 where ``scenario`` is the validated :class:`aftc_flight.scenario` model, ``controller`` one of the
 descriptor's controllers, ``sinks`` a sequence of :class:`aftc_flight.runtime.Sink`, ``should_stop`` is
-polled every step (Ctrl-C / SIGTERM handling lives in the CLI) and ``progress(t_s)`` is called at
-most ~10 times per simulated second. The runner never raises for a diverged or interrupted run: it
+polled at least every 0.1 s of simulated time (every step by the Python reference loops, every
+0.1 s chunk by the compiled PEMFC/LFC kernels; Ctrl-C / SIGTERM handling lives in the CLI),
+``progress(t_s)`` is called at most ~10 times per simulated second, and ``engine`` chooses the
+compiled numba kernels (``"auto"``/``"compiled"``: where they cover the run) or the Python reference
+(``"python"``); ``RunResult.engine`` says which flew. The runner never raises for a diverged or interrupted run: it
 returns a :class:`RunResult` with the right status and everything gathered so far.
 
 The descriptors below are read by the scenario schema (to validate channels, command signals and
