@@ -1,8 +1,9 @@
 """``MAV_CMD_INJECT_FAILURE`` (COMMAND_LONG 420) mapped onto the fault library.
 
-The mapping is a pure function: (unit, type, instance) and the vehicle's channels in, a MAV_RESULT and
-a list of :class:`aftc_flight.runtime.InjectedFault` out. Numbers follow MAVLink's FAILURE_UNIT and
-FAILURE_TYPE enums.
+The mapping is a pure function: (unit, type, instance) and the vehicle's channels in, a MAV_RESULT, a
+list of :class:`aftc_flight.runtime.InjectedFault` and a one-line text out (the vehicle sends the text
+as STATUSTEXT after the COMMAND_ACK, for accepted and rejected commands alike). Numbers follow
+MAVLink's FAILURE_UNIT and FAILURE_TYPE enums.
 
 Units
     ``SYSTEM_SERVO`` (102): instance *i* ≥ 1 is the surface on SERVO_OUTPUT_RAW ``servo{i}`` (YF-22:
@@ -14,14 +15,29 @@ Units
     Only channels the runner injects are used (``sensor_channels``); other units are UNSUPPORTED.
 
 Types (actuator → core mode; sensor → core mode)
-    ``OK`` (0) clears the run-time faults of the addressed channels.
+    ``OK`` (0) clears the run-time faults of the addressed channels (link faults included).
     ``OFF`` (1): ``float`` (unpowered surface); sensor ``scale`` −1 (gain error −100 %: reads zero).
     ``STUCK`` (2): ``stuck`` at the current position / reading (magnitude = that value, SI).
     ``GARBAGE`` (3): ``hardover`` to ``FI_SRV_HO_DEG``; sensor ``noise`` of 1-σ ``FI_SNS_NOISE``.
     ``WRONG`` (4): ``bias`` ``FI_SRV_BIAS_DEG``; sensor ``bias`` ``FI_SNS_BIAS``.
     ``SLOW`` (5): ``loss_of_effectiveness`` of ``FI_SRV_LOE`` (fraction lost, 0..1: effect × (1 − it));
-    sensors UNSUPPORTED. ``DELAYED`` (6), ``INTERMITTENT`` (7): UNSUPPORTED.
-Magnitudes are SI (rad, rad/s, m/s) or a gain.
+    sensors UNSUPPORTED.
+    ``DELAYED`` (6): link ``delay`` of ``FI_LNK_DELAY_S`` seconds (default 0.1 s); ``INTERMITTENT``
+    (7): link ``dropout`` with probability ``FI_LNK_DROP_P`` per sample (default 0.5; a lost sample
+    is replaced by the last one received). On a servo unit the link is the *command* link of that
+    surface (the controller's command reaches the surface late / held; the controller keeps the
+    command as sent); on a sensor unit it is the *measurement* link of that sensor (the controller
+    receives the reading late / held; the truth is unchanged). Semantics: :mod:`aftc_flight.flight.links`
+    (core modes :data:`aftc_flight.core.modes.LINK_MODES`; the mapping is
+    :func:`aftc_flight.core.modes.mode_from_mavlink` for kind ``link``). Accepted only where the
+    runner flies run-time link faults (``link_faults=True``: the YF-22 runner); elsewhere UNSUPPORTED
+    with the reason. A delay that rounds to no step (< dt/2) and a zero probability are DENIED (they
+    would inject nothing). With instance 0 every addressed channel gets its own link fault.
+Magnitudes are SI (rad, rad/s, m/s, s) or a gain / probability.
+
+Results: ACCEPTED; DENIED for an addressable unit with a bad instance, non-integer or non-finite
+parameters, or a link magnitude that injects nothing; UNSUPPORTED for a unit or type this vehicle
+does not have. Every result carries its reason in ``InjectionDecision.text``.
 """
 
 from __future__ import annotations
@@ -50,6 +66,8 @@ FAILURE_TYPE_STUCK = 2
 FAILURE_TYPE_GARBAGE = 3
 FAILURE_TYPE_WRONG = 4
 FAILURE_TYPE_SLOW = 5
+FAILURE_TYPE_DELAYED = 6
+FAILURE_TYPE_INTERMITTENT = 7
 
 _TYPE_NAMES = {0: "ok", 1: "off", 2: "stuck", 3: "garbage", 4: "wrong", 5: "slow", 6: "delayed", 7: "intermittent"}
 _SENSOR_UNITS: dict[int, tuple[str, ...]] = {
@@ -75,6 +93,8 @@ class InjectionSettings:
     servo_effectiveness_loss: float = 0.5
     sensor_bias: float = 2.0  # deg, deg/s or m/s, by channel
     sensor_noise: float = 2.0
+    link_delay_s: float = 0.1  # DELAYED: transport delay of a command / measurement link, s
+    link_drop_p: float = 0.5  # INTERMITTENT: probability that a link sample is lost, 0..1
 
 
 @dataclass(frozen=True)
@@ -90,6 +110,35 @@ def _sensor_factor(channel: str) -> float:
     return _SENSOR_SIGNAL.get(channel, ("", 1.0))[1]
 
 
+def _link_faults(
+    failure_type: int, targets: Sequence[str], *, what: str, settings: InjectionSettings,
+    link_faults: bool, dt_s: float | None,
+) -> InjectionDecision:
+    """DELAYED / INTERMITTENT on ``targets`` (command links of surfaces or measurement links of
+    sensors) -> ``delay`` (s) / ``dropout`` (probability) link faults, or the reason for refusing."""
+    tname = _TYPE_NAMES[failure_type]
+    if not link_faults:
+        return InjectionDecision(
+            MAV_RESULT_UNSUPPORTED, (), f"inject failure: {what} {tname} unsupported (this runner flies no link faults)")
+    if failure_type == FAILURE_TYPE_DELAYED:
+        mode, mag = "delay", float(settings.link_delay_s)
+        if not (math.isfinite(mag) and mag >= 0.0):
+            return InjectionDecision(MAV_RESULT_DENIED, (), f"inject delayed: FI_LNK_DELAY_S {mag:g} s must be >= 0")
+        if mag == 0.0 or (dt_s is not None and round(mag / dt_s) == 0):
+            step = f" (< half a step, dt {dt_s:g} s)" if dt_s is not None and mag > 0.0 else ""
+            return InjectionDecision(MAV_RESULT_DENIED, (), f"inject delayed: FI_LNK_DELAY_S {mag:g} s is no delay{step}")
+        label = f"{mag:g} s"
+    else:
+        mode, mag = "dropout", float(settings.link_drop_p)
+        if not (math.isfinite(mag) and 0.0 <= mag <= 1.0):
+            return InjectionDecision(MAV_RESULT_DENIED, (), f"inject intermittent: FI_LNK_DROP_P {mag:g} not in [0, 1]")
+        if mag == 0.0:
+            return InjectionDecision(MAV_RESULT_DENIED, (), "inject intermittent: FI_LNK_DROP_P 0 loses no sample")
+        label = f"p {mag:g}"
+    faults = tuple(InjectedFault(ch, mode, mag, source="mavlink") for ch in targets)
+    return InjectionDecision(MAV_RESULT_ACCEPTED, faults, f"inject {tname} {label}: {what}")
+
+
 def map_inject_failure(
     unit: float,
     failure_type: float,
@@ -99,6 +148,8 @@ def map_inject_failure(
     sensor_channels: Sequence[str],
     settings: InjectionSettings,
     latest: Mapping[str, float] | None = None,
+    link_faults: bool = False,
+    dt_s: float | None = None,
 ) -> InjectionDecision:
     """Decide a MAV_CMD_INJECT_FAILURE (see the module docstring for the mapping).
 
@@ -114,6 +165,12 @@ def map_inject_failure(
         Magnitudes.
     latest : mapping, optional
         Last step record, for STUCK (hold the current value).
+    link_faults : bool
+        Whether the runner flies run-time link faults (``delay``/``dropout``) on the servo channels'
+        command links and the sensor channels' measurement links; without them DELAYED and
+        INTERMITTENT are UNSUPPORTED.
+    dt_s : float, optional
+        The run's step: a DELAYED whose ``FI_LNK_DELAY_S`` rounds to zero steps is DENIED.
 
     Returns
     -------
@@ -122,7 +179,8 @@ def map_inject_failure(
     latest = latest or {}
     vals = (unit, failure_type, instance)
     if not all(isinstance(v, (int, float)) and math.isfinite(v) and float(v).is_integer() for v in vals):
-        return InjectionDecision(MAV_RESULT_DENIED, (), "inject failure: non-integer parameters")
+        shown = ", ".join(f"{v:g}" if isinstance(v, (int, float)) else repr(v) for v in vals)
+        return InjectionDecision(MAV_RESULT_DENIED, (), f"inject failure: non-integer parameters ({shown})")
     u, ft, inst = int(unit), int(failure_type), int(instance)
     tname = _TYPE_NAMES.get(ft)
     if tname is None:
@@ -133,8 +191,11 @@ def map_inject_failure(
         if not chans:
             return InjectionDecision(MAV_RESULT_UNSUPPORTED, (), "inject failure: no servo outputs")
         if inst < 0 or inst > len(chans):
-            return InjectionDecision(MAV_RESULT_DENIED, (), f"inject failure: no servo {inst}")
+            return InjectionDecision(MAV_RESULT_DENIED, (), f"inject failure: no servo {inst} (1..{len(chans)}, 0 = all)")
         targets = chans if inst == 0 else [chans[inst - 1]]
+        what = "all servos" if inst == 0 else f"servo {inst} ({targets[0]})"
+        if ft in (FAILURE_TYPE_DELAYED, FAILURE_TYPE_INTERMITTENT):
+            return _link_faults(ft, targets, what=what, settings=settings, link_faults=link_faults, dt_s=dt_s)
         faults = []
         for ch in targets:
             if ft == FAILURE_TYPE_OK:
@@ -149,11 +210,8 @@ def map_inject_failure(
                 faults.append(InjectedFault(ch, "hardover", math.radians(settings.servo_hardover_deg), source="mavlink"))
             elif ft == FAILURE_TYPE_WRONG:
                 faults.append(InjectedFault(ch, "bias", math.radians(settings.servo_bias_deg), source="mavlink"))
-            elif ft == FAILURE_TYPE_SLOW:
+            else:  # SLOW
                 faults.append(InjectedFault(ch, "loss_of_effectiveness", settings.servo_effectiveness_loss, source="mavlink"))
-            else:
-                return InjectionDecision(MAV_RESULT_UNSUPPORTED, (), f"inject failure: servo {tname} unsupported")
-        what = "all servos" if inst == 0 else f"servo {inst} ({targets[0]})"
         return InjectionDecision(MAV_RESULT_ACCEPTED, tuple(faults), f"inject {tname}: {what}")
 
     if u in _SENSOR_UNITS:
@@ -169,6 +227,9 @@ def map_inject_failure(
             targets = [all_chans[inst - 1]]
         else:
             return InjectionDecision(MAV_RESULT_UNSUPPORTED, (), f"inject failure: unit {u}/{inst} not on this plant")
+        if ft in (FAILURE_TYPE_DELAYED, FAILURE_TYPE_INTERMITTENT):
+            return _link_faults(ft, targets, what=f"sensor {', '.join(targets)}", settings=settings,
+                                link_faults=link_faults, dt_s=dt_s)
         faults = []
         for ch in targets:
             k = _sensor_factor(ch)

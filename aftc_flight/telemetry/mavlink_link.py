@@ -11,7 +11,8 @@ declaration ≥ CRITICAL; texts longer than 50 chars are chunked).
 
 Inbound: COMMAND_LONG REQUEST_MESSAGE / REQUEST_AUTOPILOT_CAPABILITIES (AUTOPILOT_VERSION, HOME_POSITION
 and the streamed messages), SET_MESSAGE_INTERVAL, INJECT_FAILURE (see :mod:`.mavlink_inject`; guarded
-by ``SYS_FAILURE_EN``), anything else COMMAND_ACK UNSUPPORTED; the parameter protocol over
+by ``SYS_FAILURE_EN``; COMMAND_ACK then a STATUSTEXT with what was injected or why it was refused;
+DELAYED / INTERMITTENT become link faults where the runner flies them, :func:`runtime_link_faults`), anything else COMMAND_ACK UNSUPPORTED; the parameter protocol over
 :class:`.mavlink_params.ParamTable`; an empty mission list; TIMESYNC. With a key every inbound frame must
 be signed with it and newer than the stream's last one; others are dropped and counted in ``stats``.
 Every frame sent and every valid frame received goes to the tlog.
@@ -145,6 +146,12 @@ class MavlinkSink:
         say (a runner that does lists them in ``extra["runtime_sensor_channels"]``, as the YF-22 runner
         does); without either the sensor failure units are answered UNSUPPORTED instead of being
         accepted and then ignored.
+    link_faults : bool, optional
+        Whether the runner flies run-time link faults (``delay``/``dropout`` injections on the servo
+        channels' command links and the sensor channels' measurement links), i.e. whether
+        FAILURE_TYPE DELAYED / INTERMITTENT are accepted. None (default): ``RunMeta.extra
+        ["runtime_link_modes"]`` if the run states it, else yes for the plants of
+        :data:`RUNTIME_LINK_PLANTS` (the YF-22 runner flies them; the fuel cell and grid runners do not).
     rx_rate_hz : float
         How often ``step`` services inbound traffic (simulated Hz); ``poll_injections`` always does.
     wall_clock : callable
@@ -165,6 +172,7 @@ class MavlinkSink:
         servo_full_scale_deg: float = 30.0,
         rx_rate_hz: float = 50.0,
         sensor_faults: bool = False,
+        link_faults: bool | None = None,
         wall_clock: Callable[[], float] = time.time,
     ) -> None:
         for name, v in (("system id", system_id), ("component id", component_id)):
@@ -211,6 +219,9 @@ class MavlinkSink:
         self.params = ParamTable(system_id, component_id, failure_injection_enabled)
         self.servo_full_scale_deg = float(servo_full_scale_deg)
         self._sensor_faults = bool(sensor_faults)
+        self._link_faults_opt = None if link_faults is None else bool(link_faults)
+        #: whether DELAYED / INTERMITTENT are accepted for the current run (set in ``start``)
+        self.link_faults = False
         self._rx_dt_s = 1.0 / float(rx_rate_hz)
         self._intervals = {k: (1.0 / v if v > 0 else math.inf) for k, v in rates.items()}
         self._default_intervals = dict(self._intervals)
@@ -282,6 +293,7 @@ class MavlinkSink:
             self.sensor_channels = tuple(runtime_sensors)
         else:
             self.sensor_channels = plant.sensor_channels if (plant and self._sensor_faults) else ()
+        self.link_faults = runtime_link_faults(meta, self._link_faults_opt)
         self.fdi = fdi_channels(names, meta.fdi_channels)
         self._fe = [(fault_signal(names, "est", c), n) for c, n in named_value_names(self.fdi, "fe").items()]
         self._fi = [(fault_signal(names, "true", c), n) for c, n in named_value_names(self.fdi, "fi").items()]
@@ -806,6 +818,8 @@ class MavlinkSink:
             0.0, 0.0, 0.0, int(self._t * 1e6)))
 
     def _handle_inject(self, msg: Any) -> None:
+        """MAV_CMD_INJECT_FAILURE: COMMAND_ACK, then a STATUSTEXT with what was injected or, for any
+        refusal, the one-line reason."""
         src = (msg.get_srcSystem(), msg.get_srcComponent())
         sig = (msg.param1, msg.param2, msg.param3)
         if msg.confirmation > 0 and self._last_cmd.get(src) == sig:
@@ -813,28 +827,52 @@ class MavlinkSink:
             return
         if self.meta is None:
             self._ack(msg, MAV_RESULT_TEMPORARILY_REJECTED)
+            self.send_statustext("inject failure: no run yet (vehicle not started)", 4, self._t)
             return
         if self.params.value("SYS_FAILURE_EN") < 0.5:
             self.stats["injections_denied"] += 1
             self._ack(msg, MAV_RESULT_DENIED)
             self.send_statustext("failure injection disabled (SYS_FAILURE_EN=0)", 4, self._t)
             return
-        p = self.params
-        settings = InjectionSettings(
-            servo_bias_deg=p.value("FI_SRV_BIAS_DEG"), servo_hardover_deg=p.value("FI_SRV_HO_DEG"),
-            servo_effectiveness_loss=p.value("FI_SRV_LOE"), sensor_bias=p.value("FI_SNS_BIAS"),
-            sensor_noise=p.value("FI_SNS_NOISE"))
         decision = map_inject_failure(
             msg.param1, msg.param2, msg.param3, servo_channels=self.servo_channels,
-            sensor_channels=self.sensor_channels, settings=settings, latest=self._latest())
+            sensor_channels=self.sensor_channels, settings=injection_settings(self.params),
+            latest=self._latest(), link_faults=self.link_faults, dt_s=self.meta.dt_s)
         self._ack(msg, decision.result)
+        self.send_statustext(decision.text, 4, self._t)
         if decision.result == MAV_RESULT_ACCEPTED:
             self._last_cmd[src] = sig
             self.stats["injections_accepted"] += 1
             self._pending.extend(decision.faults)
-            self.send_statustext(decision.text, 4, self._t)
         else:
             self.stats["injections_denied"] += 1
+
+
+#: Plants whose runner flies run-time link faults (``delay``/``dropout`` InjectedFaults) on its actuator
+#: command links and sensor measurement links (aftc_flight/flight/runner.py: the YF-22).
+RUNTIME_LINK_PLANTS = ("yf22",)
+
+
+def runtime_link_faults(meta: RunMeta, override: bool | None = None) -> bool:
+    """Whether the run flies run-time link faults: ``override`` if given, else
+    ``meta.extra["runtime_link_modes"]`` (non-empty) if the runner states it, else
+    ``meta.plant in RUNTIME_LINK_PLANTS``."""
+    if override is not None:
+        return bool(override)
+    extra = meta.extra or {}
+    if "runtime_link_modes" in extra:
+        return {"delay", "dropout"} <= set(extra["runtime_link_modes"] or ())
+    return meta.plant in RUNTIME_LINK_PLANTS
+
+
+def injection_settings(params: ParamTable) -> InjectionSettings:
+    """The failure magnitudes from the ``FI_*`` parameters."""
+    p = params
+    return InjectionSettings(
+        servo_bias_deg=p.value("FI_SRV_BIAS_DEG"), servo_hardover_deg=p.value("FI_SRV_HO_DEG"),
+        servo_effectiveness_loss=p.value("FI_SRV_LOE"), sensor_bias=p.value("FI_SNS_BIAS"),
+        sensor_noise=p.value("FI_SNS_NOISE"), link_delay_s=p.value("FI_LNK_DELAY_S"),
+        link_drop_p=p.value("FI_LNK_DROP_P"))
 
 
 def _param_name(raw: Any) -> str:

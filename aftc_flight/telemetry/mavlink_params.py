@@ -45,6 +45,10 @@ class ParamTable:
             Param("FI_SRV_LOE", R, 0.5, 0.0, 1.0, True, "servo SLOW: fraction of effectiveness lost"),
             Param("FI_SNS_BIAS", R, 2.0, -50.0, 50.0, True, "sensor WRONG: bias, deg, deg/s or m/s"),
             Param("FI_SNS_NOISE", R, 2.0, 0.0, 50.0, True, "sensor GARBAGE: noise 1-sigma"),
+            Param("FI_LNK_DELAY_S", R, 0.1, 0.0, 10.0, True,
+                  "servo/sensor DELAYED: command/measurement link transport delay, s"),
+            Param("FI_LNK_DROP_P", R, 0.5, 0.0, 1.0, True,
+                  "servo/sensor INTERMITTENT: probability a link sample is lost (last one held)"),
         ]
         self._index = {p.name: i for i, p in enumerate(self._params)}
 

@@ -127,8 +127,9 @@ def test_ground_station_handshake_params_missions_and_injection(client):
     assert sink.stats["handler_errors"] == 0
     assert all(m.target_system == 255 and m.target_component == 190 for m in got["COMMAND_ACK"])
     params = got["PARAM_VALUE"]
-    assert {p.param_id for p in params[:8]} >= {"SYS_FAILURE_EN", "MAV_SYS_ID", "FI_SRV_BIAS_DEG"}
-    assert all(p.param_count == 8 for p in params)
+    assert {p.param_id for p in params[:10]} >= {"SYS_FAILURE_EN", "MAV_SYS_ID", "FI_SRV_BIAS_DEG",
+                                                  "FI_LNK_DELAY_S", "FI_LNK_DROP_P"}
+    assert all(p.param_count == 10 for p in params)
     assert [p.param_value for p in params if p.param_id == "SYS_FAILURE_EN"] == [1.0, 1.0, 0.0, 1.0]
     assert [m.count for m in got["MISSION_COUNT"]] == [0]
     # ATTITUDE slowed to 2 Hz from t = 0.5 s
@@ -260,7 +261,7 @@ def test_tlog_parses_and_holds_what_was_sent_and_received(client, tmp_path):
         counts[m.get_type()] = counts.get(m.get_type(), 0) + 1
         stamps.append(m._timestamp)  # noqa: SLF001 - the tlog record time
     assert counts == expected
-    assert counts["PARAM_VALUE"] == 8 and counts["HEARTBEAT"] == 5 + 1 + 1
+    assert counts["PARAM_VALUE"] == len(sink.params) == 10 and counts["HEARTBEAT"] == 5 + 1 + 1
     assert all(b >= a for a, b in zip(stamps, stamps[1:]))
     assert stamps[-1] - stamps[0] == pytest.approx(4.0, abs=0.01)  # stamped epoch + sim time
 
