@@ -119,22 +119,23 @@ def _link_faults(
     tname = _TYPE_NAMES[failure_type]
     if not link_faults:
         return InjectionDecision(
-            MAV_RESULT_UNSUPPORTED, (), f"inject failure: {what} {tname} unsupported (this runner flies no link faults)")
+            MAV_RESULT_UNSUPPORTED, (), f"inject: {tname} unsupported, no link faults")
     if failure_type == FAILURE_TYPE_DELAYED:
         mode, mag = "delay", float(settings.link_delay_s)
         if not (math.isfinite(mag) and mag >= 0.0):
-            return InjectionDecision(MAV_RESULT_DENIED, (), f"inject delayed: FI_LNK_DELAY_S {mag:g} s must be >= 0")
-        if mag == 0.0 or (dt_s is not None and round(mag / dt_s) == 0):
-            step = f" (< half a step, dt {dt_s:g} s)" if dt_s is not None and mag > 0.0 else ""
-            return InjectionDecision(MAV_RESULT_DENIED, (), f"inject delayed: FI_LNK_DELAY_S {mag:g} s is no delay{step}")
+            return InjectionDecision(MAV_RESULT_DENIED, (), f"inject delayed: FI_LNK_DELAY_S {mag:g} < 0")
+        if mag == 0.0:
+            return InjectionDecision(MAV_RESULT_DENIED, (), "inject delayed: FI_LNK_DELAY_S 0 is no delay")
+        if dt_s is not None and round(mag / dt_s) == 0:  # flight.links: n = round(delay / dt) steps
+            return InjectionDecision(MAV_RESULT_DENIED, (), f"inject delayed: FI_LNK_DELAY_S {mag:g} < dt/2")
         label = f"{mag:g} s"
     else:
         mode, mag = "dropout", float(settings.link_drop_p)
         if not (math.isfinite(mag) and 0.0 <= mag <= 1.0):
-            return InjectionDecision(MAV_RESULT_DENIED, (), f"inject intermittent: FI_LNK_DROP_P {mag:g} not in [0, 1]")
+            return InjectionDecision(MAV_RESULT_DENIED, (), f"inject intermittent: FI_LNK_DROP_P {mag:g} not in 0..1")
         if mag == 0.0:
-            return InjectionDecision(MAV_RESULT_DENIED, (), "inject intermittent: FI_LNK_DROP_P 0 loses no sample")
-        label = f"p {mag:g}"
+            return InjectionDecision(MAV_RESULT_DENIED, (), "inject intermittent: FI_LNK_DROP_P=0, no loss")
+        label = f"p={mag:g}"
     faults = tuple(InjectedFault(ch, mode, mag, source="mavlink") for ch in targets)
     return InjectionDecision(MAV_RESULT_ACCEPTED, faults, f"inject {tname} {label}: {what}")
 
@@ -180,7 +181,7 @@ def map_inject_failure(
     vals = (unit, failure_type, instance)
     if not all(isinstance(v, (int, float)) and math.isfinite(v) and float(v).is_integer() for v in vals):
         shown = ", ".join(f"{v:g}" if isinstance(v, (int, float)) else repr(v) for v in vals)
-        return InjectionDecision(MAV_RESULT_DENIED, (), f"inject failure: non-integer parameters ({shown})")
+        return InjectionDecision(MAV_RESULT_DENIED, (), f"inject failure: non-integer params ({shown})")
     u, ft, inst = int(unit), int(failure_type), int(instance)
     tname = _TYPE_NAMES.get(ft)
     if tname is None:
