@@ -26,7 +26,27 @@ stream live. ``--mavlink udpout:127.0.0.1:14550`` shows the vehicle in QGroundCo
 ``DIR/telemetry.tlog`` and accepts MAV_CMD_INJECT_FAILURE from any client, e.g. pymavlink
 ``conn.mav.command_long_send(1, 1, 420, 0, 102, 4, 1, 0, 0, 0, 0)`` (unit 102 = servo, type 4 = WRONG,
 i.e. a bias of FI_SRV_BIAS_DEG, instance 1 = aileron_left), while ``SYS_FAILURE_EN`` = 1 (the
-default here; set it to 0 to lock injection). ``--mavlink-key FILE`` signs the link; with a
+default here; set it to 0 to lock injection).
+
+Link faults from the ground (YF-22): FAILURE_TYPE ``DELAYED`` (6) and ``INTERMITTENT`` (7) fly the
+runner's link faults. On a servo unit (102, instance 1..6, 0 = all) they act on that surface's
+*command link* (the surface gets the controller's command ``FI_LNK_DELAY_S`` late, or loses each
+command sample with probability ``FI_LNK_DROP_P`` and holds the last one received; the controller and
+its onboard model keep the command as sent); on the gyro (0: p, q, r), magnetometer (2: psi) or
+airspeed (8: vt) unit they act on the *measurement link* (the controller receives the reading late or
+held; the truth is unchanged). ``FI_LNK_DELAY_S`` (default 0.1 s, 0..10, flown as round(delay/dt)
+whole steps) and ``FI_LNK_DROP_P`` (default 0.5, 0..1) are set with PARAM_SET before the command;
+``OK`` (0) on the same unit/instance clears them. E.g. ``command_long_send(1, 1, 420, 0, 102, 6, 5, 0, 0,
+0, 0)`` delays the left rudder's commands, ``(…, 420, 0, 0, 7, 0, …)`` makes the whole gyro intermittent.
+Semantics in :mod:`aftc_flight.flight.links`; plants whose runner flies no link faults (fuel cell,
+grid) answer UNSUPPORTED.
+
+Every MAV_CMD_INJECT_FAILURE gets a COMMAND_ACK and then a STATUSTEXT (severity WARNING): what was
+injected, or the one-line reason of the refusal — ``failure injection disabled (SYS_FAILURE_EN=0)``
+(DENIED), ``inject failure: no servo 9 (1..6, 0 = all)`` (DENIED), ``inject failure: unit 100
+unsupported`` (UNSUPPORTED), ``inject delayed: FI_LNK_DELAY_S 0.004 < dt/2`` (DENIED: it would round
+to no delay), ``inject: delayed unsupported, no link faults`` (UNSUPPORTED on a plant without links),
+``inject failure: no run yet (vehicle not started)`` (TEMPORARILY_REJECTED). ``--mavlink-key FILE`` signs the link; with a
 passphrase in FILE, MAVProxy's ``signing key <passphrase>`` derives the same key (SHA-256).
 
 Public names
@@ -51,8 +71,14 @@ MavlinkSink(url, *, system_id, component_id, key, tlog_path, allow_remote, rates
     ``stats`` holds sent/received counts per message and rejected-frame counters; ``close()``.
 DEFAULT_RATES_HZ
     Stream rates in simulated Hz.
-map_inject_failure(unit, type, instance, *, servo_channels, sensor_channels, settings, latest)
-    The pure MAV_CMD_INJECT_FAILURE -> fault mapping (module :mod:`.mavlink_inject` documents it).
+map_inject_failure(unit, type, instance, *, servo_channels, sensor_channels, settings, latest,
+    link_faults, dt_s) -> InjectionDecision(result, faults, text)
+    The pure MAV_CMD_INJECT_FAILURE -> fault mapping (module :mod:`.mavlink_inject` documents it);
+    ``InjectionSettings`` holds the magnitudes (the ``FI_*`` parameters).
+runtime_link_faults(meta, override=None) -> bool, RUNTIME_LINK_PLANTS
+    (module :mod:`.mavlink_link`) Whether a run accepts DELAYED / INTERMITTENT: ``MavlinkSink(...,
+    link_faults=None)`` asks ``RunMeta.extra["runtime_link_modes"]`` if the runner states it, else
+    whether the plant is in RUNTIME_LINK_PLANTS (``("yf22",)``).
 load_key(path) -> bytes
     32-byte MAVLink signing key from a file (raw, hex, or passphrase -> SHA-256).
 Pacer(speed)
@@ -85,7 +111,7 @@ def __getattr__(name: str):  # lazy: importing the package must not import rerun
         from . import rerun_sink
 
         return getattr(rerun_sink, name)
-    if name in ("MavlinkSink", "DEFAULT_RATES_HZ"):
+    if name in ("MavlinkSink", "DEFAULT_RATES_HZ", "RUNTIME_LINK_PLANTS", "runtime_link_faults"):
         from . import mavlink_link
 
         return getattr(mavlink_link, name)
@@ -94,6 +120,7 @@ def __getattr__(name: str):  # lazy: importing the package must not import rerun
 
 __all__ = [
     "DEFAULT_MAVLINK_URL", "DEFAULT_RATES_HZ", "InjectionSettings", "MavlinkSink", "Pacer", "RerunSink",
+    "RUNTIME_LINK_PLANTS", "runtime_link_faults",
     "SyntheticFlight", "TelemetryError", "TlogWriter", "add_cli_arguments", "build_sinks", "cli_sinks", "load_key", "map_inject_failure",
     "parse_rerun_option", "recording_id_for", "replay_result",
 ]

@@ -5,6 +5,7 @@ reason of every refusal), and a pymavlink client end to end on the YF-22 in JSBS
 lags the rudder_left surface by exactly round(delay/dt) steps, INTERMITTENT on the gyro holds lost
 rate samples, OK clears both, SYS_FAILURE_EN=0 still denies."""
 
+import inspect
 import math
 import os
 
@@ -221,7 +222,8 @@ def _received(cmd, col, k0, k1, n):
 
 
 @pytest.mark.jsbsim
-def test_ground_station_delayed_servo_and_intermittent_gyro_fly_on_the_yf22(client):
+@pytest.mark.parametrize("engine", ["python", "auto"])  # auto: the compiled loop where it takes the sinks
+def test_ground_station_delayed_servo_and_intermittent_gyro_fly_on_the_yf22(client, engine):
     pytest.importorskip("jsbsim")
     from aftc_flight.flight import runner
     from aftc_flight.scenario.model import validate_scenario
@@ -255,10 +257,11 @@ def test_ground_station_delayed_servo_and_intermittent_gyro_fly_on_the_yf22(clie
         client.send(client.command_long(420, GYRO, 0, 0))
 
     log = InjectionLog(sink)
+    kw = {"engine": engine} if "engine" in inspect.signature(runner.run).parameters else {}
     res = runner.run(sc, "ndi", sinks=[ScriptSink({0.5: denied, 1.0: delayed, 1.3: intermittent, 2.4: ok}),
-                                       log, PumpSink(client)])
+                                       log, PumpSink(client)], **kw)
     assert res.status == "ok", res.message
-    assert res.engine in ("python", "compiled")
+    assert res.engine in (("python",) if engine == "python" else ("python", "compiled"))
     got = by_type(client.receive(0.2))
     assert [m.result for m in got["COMMAND_ACK"]] == [MAV_RESULT_DENIED, MAV_RESULT_ACCEPTED, MAV_RESULT_ACCEPTED,
                                                       MAV_RESULT_UNSUPPORTED, MAV_RESULT_ACCEPTED, MAV_RESULT_ACCEPTED]
@@ -279,7 +282,7 @@ def test_ground_station_delayed_servo_and_intermittent_gyro_fly_on_the_yf22(clie
     lim = np.radians([25, 25, 25, 25, 30, 30])
     err = {m: np.max(np.abs(_model_positions(_received(cmd, 4, k0, k1, m), pos[0], lim) - pos)[:, 4])
            for m in (n - 1, n, n + 1)}
-    print(f"injected at steps k0={k0} (delay), kg={kg} (gyro), cleared k1={k1}; n={n}; "
+    print(f"{res.engine}: injected at steps k0={k0} (delay), kg={kg} (gyro), cleared k1={k1}; n={n}; "
           f"max |model(received) - surf_pos| rad for lag n-1, n, n+1: {err[n - 1]:.3g}, {err[n]:.3g}, {err[n + 1]:.3g}")
     assert err[n] < 1e-9 and err[n - 1] > 1e-4 and err[n + 1] > 1e-4, err
     others = [0, 1, 2, 3, 5]  # the other surfaces get the command as sent, before, during and after
