@@ -116,10 +116,13 @@ def covers(scenario, controller: str, sinks: Sequence = (), *, python_controller
     Covered: actuator faults (bias, loss of effectiveness, stuck, float, hardover; any shape), sensor
     faults (all seven modes), link faults (delay, dropout) on command and measurement links, ideal and
     filtered-gyro angular accelerations, noise/bias, turbulence, model error, sinks with ``step``,
-    ``step_row`` or ``step_block``. Refused: other plants, fault modes or link shapes the reference
-    refuses (it returns an error result), sinks that poll run-time injections (``poll_injections``), a
-    controller without a compiled kernel (unless ``python_controller``), and a step-record layout that
-    differs from the kernels' (``runner.signal_names()`` changed).
+    ``step_row`` or ``step_block``, and sinks that poll run-time injections (``poll_injections``, e.g.
+    the MAVLink sink's MAV_CMD_INJECT_FAILURE): :func:`run` polls them before every step by default
+    (``poll_every_steps=1``, the reference runner's cadence: the same numbers), see :func:`run` for
+    the latency of larger cadences. Refused: other plants, fault modes or link shapes the reference
+    refuses (it returns an error result), a controller without a compiled kernel (unless
+    ``python_controller``), and a step-record layout that differs from the kernels'
+    (``runner.signal_names()`` changed).
     """
     from ..controllers import CONTROLLERS
     from ..flight import runner
@@ -137,8 +140,6 @@ def covers(scenario, controller: str, sinks: Sequence = (), *, python_controller
     dt = float(scenario.dt_s)
     if unsupported_faults(scenario.faults, dt, int(round(scenario.duration_s / dt)), scenario.seed):
         return "unsupported fault modes or link-fault shapes (the reference refuses them too)"
-    if any(hasattr(s, "poll_injections") for s in sinks):
-        return "run-time injection sinks (poll_injections)"
     patched = _replaced_reference_piece()
     if patched is not None:
         return f"{patched} was replaced at run time (the reference flies it)"
@@ -182,17 +183,22 @@ def _pack_injector(injector, limits, dt_s):
     fi = np.zeros((n_items, K.FI_COLS))
     fv = np.zeros((n_items, n_t))
     for m, it in enumerate(injector.items):
-        if it.mode not in K.MODE_CODES:
-            raise ValueError(f"compiled loop: actuator mode {it.mode!r} has no kernel")
-        fi[m, K.FI_MODE] = K.MODE_CODES[it.mode]
-        fi[m, K.FI_ONSET] = it.onset_s
-        fi[m, K.FI_END] = it.end_s
-        fi[m, K.FI_VEC:K.FI_VEC + 6] = it.vec
-        vals = np.asarray(it.values, dtype=float)
-        if vals.shape[0] != n_t:
-            raise ValueError("compiled loop: a fault's values do not cover the step grid")
-        fv[m] = vals
+        _pack_item(it, fi[m], fv[m])
     return ip, ist, fi, fv
+
+
+def _pack_item(it, fi_row, fv_row) -> None:
+    """One actuator fault of the injector (``_Active``) into its ``fi`` row and ``fv`` row (in place)."""
+    if it.mode not in K.MODE_CODES:
+        raise ValueError(f"compiled loop: actuator mode {it.mode!r} has no kernel")
+    fi_row[K.FI_MODE] = K.MODE_CODES[it.mode]
+    fi_row[K.FI_ONSET] = it.onset_s
+    fi_row[K.FI_END] = it.end_s
+    fi_row[K.FI_VEC:K.FI_VEC + 6] = it.vec
+    vals = np.asarray(it.values, dtype=float)
+    if vals.shape != fv_row.shape:
+        raise ValueError("compiled loop: a fault's values do not cover the step grid")
+    fv_row[:] = vals
 
 
 def _plan_table(plan) -> np.ndarray:
@@ -218,10 +224,27 @@ def _raw_getters(io):
 # ------------------------------------------------------------------ run
 def run(scenario, controller: str, *, seed: int | None = None, sinks: Sequence = (),
         should_stop: Callable[[], bool] = lambda: False, progress: Callable[[float], None] | None = None,
-        fdm=None, python_controller: bool = False) -> RunResult:
+        fdm=None, python_controller: bool = False, poll_every_steps: int = 1) -> RunResult:
     """Fly ``scenario`` with ``controller`` through the compiled loop (contract of
     :func:`aftc_flight.flight.runner.run`; see the module docstring). A combination that
-    :func:`covers` refuses returns an ``error`` result with the reason (it is never flown differently)."""
+    :func:`covers` refuses returns an ``error`` result with the reason (it is never flown differently).
+
+    Run-time injections: the sinks with ``poll_injections`` are polled at step ``k`` (``t = k·dt``)
+    when ``k % poll_every_steps == 0``, before the step's kernel call; each returned fault goes
+    through the Python ``FaultInjector.inject`` (as in the reference), the kernel's fault tables are
+    rebuilt from the injector and sensor model (the kernel's fault state carried over) and the Events
+    go with step ``k``'s (per-step sinks: after that step's row; block sinks: with the block that
+    holds step ``k``). With ``poll_every_steps=1`` (default) this is the reference's cadence and
+    the results equal the reference runner's; a cadence ``N > 1`` applies an injection up to
+    ``N - 1`` steps later than the reference would. Block sinks (``step_block``) see the rows at the
+    block boundaries (0.1 s), so what they decide from the latest row (MAVLink STUCK: the current
+    position) and when their inbound command was read is up to one block (0.1 s) late — the
+    injection's latency is at most one block. A run that stops at step ``k`` (plant diverged,
+    crashed) has polled at ``k`` once more than the reference (the faults it returned are not flown).
+    """
+    if isinstance(poll_every_steps, bool) or not isinstance(poll_every_steps, (int, np.integer)) \
+            or poll_every_steps < 1:
+        raise ValueError(f"poll_every_steps must be an integer >= 1, got {poll_every_steps!r}")
     from ..airframe.data import GANGED_TO_SURFACES, SURFACES
     from ..controllers import CONTROLLERS
     from ..controllers.allocation import AllocatorConfig
@@ -340,17 +363,23 @@ def run(scenario, controller: str, *, seed: int | None = None, sinks: Sequence =
         ctrl_parts, ftc_events = ftc_loop_parts(ftc, ctrl)
         parts.update(ctrl_parts)
     w = K.build_workspace(parts)
-    if ftc_events is not None:  # the twin reads its arrays (error messages, surface channels) from W
-        ftc_events.Pn, ftc_events.Sn, ftc_events.Pf, ftc_events.Sf = (K.workspace_part(w, c)
-                                                                      for c in ("c0", "c1", "c2", "c3"))
-        ftc_flags = K.workspace_part(w, "c4")
-    raw = K.workspace_part(w, "raw")
-    meas = K.workspace_part(w, "meas")
-    out = K.workspace_part(w, "out")
-    wr = K.workspace_part(w, "wr")
-    evb = K.workspace_part(w, "evb")
-    tr = K.workspace_part(w, "tr")
-    rec = K.workspace_part(w, "rec").reshape((n_steps + 1, K.N_REC))  # a view: the kernels write it
+
+    def views(w):
+        """The Python-side views of ``W`` (taken again when run-time injections rebuild it)."""
+        if ftc_events is not None:  # the twin reads its arrays (error messages, surface channels) from W
+            ftc_events.Pn, ftc_events.Sn, ftc_events.Pf, ftc_events.Sf = (K.workspace_part(w, c)
+                                                                          for c in ("c0", "c1", "c2", "c3"))
+        return (K.workspace_part(w, "c4"), K.workspace_part(w, "raw"), K.workspace_part(w, "meas"),
+                K.workspace_part(w, "out"), K.workspace_part(w, "wr"), K.workspace_part(w, "evb"),
+                K.workspace_part(w, "tr"), K.workspace_part(w, "scr")[5 * L.N_SURF:6 * L.N_SURF],
+                K.workspace_part(w, "rec").reshape((n_steps + 1, K.N_REC)))  # a view: the kernels write it
+
+    ftc_flags, raw, meas, out, wr, evb, tr, scr_u, rec = views(w)
+    pollers = [s for s in sinks if hasattr(s, "poll_injections")]
+    poll_n = int(poll_every_steps)
+    sf_objs = [f for _, f in sensors.faults]  # the kernel's sensor-fault rows, in order
+    dead_sf: set = set()
+    repack_k = -1  # a step whose tables must be rebuilt without a new injection (see _repack_faults)
 
     for s in sinks:
         s.start(meta)
@@ -388,6 +417,24 @@ def run(scenario, controller: str, *, seed: int | None = None, sinks: Sequence =
     next_link_k = min(link_events, default=-1)
     no_events: tuple = ()
     for k in range(n_steps + 1):
+        inj_ev = no_events
+        if pollers and (k % poll_n == 0 or k == repack_k):
+            # run-time injections (the reference polls after measurement k, before the faults of step k:
+            # this step's measurement is not changed by them, see _repack_faults)
+            got, inj_ev = (_poll(pollers, k, k * dt, injector, sensors, scr_u) if k % poll_n == 0
+                           else (False, no_events))
+            if got or k == repack_k:
+                try:
+                    w, sf_objs, again = _repack_faults(w, k, injector, sensors, sf_objs, dead_sf)
+                    repack_k = k + 1 if again else -1
+                except ValueError as e:
+                    status, msg, status_t = STATUS_ERROR, f"run-time injection: {str(e).splitlines()[0]}", k * dt
+                    break
+                ftc_flags, raw, meas, out, wr, evb, tr, scr_u, rec = views(w)
+                wr7 = wr[0:7]
+                labels = [(it.label, it.channel) for it in injector.items]
+                link_events = _command_link_events_from(injector.links, k)
+                next_link_k = min(link_events, default=-1)
         # -- one numba call: truth (after the previous frame), checks, sensors, guidance, controller,
         #    faults, record row k --
         if kind:
@@ -408,6 +455,8 @@ def run(scenario, controller: str, *, seed: int | None = None, sinks: Sequence =
                 break
             if code & fault_bits:
                 fault_ev = _fault_side_effects(code, io, wr, evb, labels, k * dt)
+        if inj_ev:  # inject()'s Events come before apply()'s in the reference
+            fault_ev = list(inj_ev) + list(fault_ev)
         if k == next_link_k:  # command-link windows opening/closing (their Events follow the faults')
             fault_ev = list(fault_ev) + [Event(k * dt, kind, label, ch,
                                                "warning" if kind == "fault_onset" else "info")
@@ -577,3 +626,135 @@ def _deliver_block(sinks, t_grid, rec, k0, k1, pending) -> None:
         for s in sinks:
             s.event(ev)
     pending.clear()
+
+
+# ------------------------------------------------------------------ run-time injections (poll_injections)
+def _poll(pollers, k, t_s, injector, sensors, scr_u) -> tuple[bool, list]:
+    """The reference runner's ``for inj in pollers: for f in inj.poll_injections(t_s):
+    fault_events.extend(injector.inject(f, t_s, sensors))``: each returned fault goes through the
+    Python :class:`~aftc_flight.flight.faults.FaultInjector` and sensor model. Returns (whether any
+    fault arrived, the Events ``inject`` gave). ``scr_u``: the kernel's last surface command (the
+    reference injector's ``_u_last``: a command link created mid-run starts from it)."""
+    got, evs = False, []
+    for p in pollers:
+        for f in p.poll_injections(t_s):
+            if not got:
+                got = True
+                injector._u_last = scr_u.copy() if k > 0 else None
+            evs.extend(injector.inject(f, t_s, sensors))
+    return got, evs
+
+
+def _repack_faults(w, k, injector, sensors, sf_objs, dead):
+    """A new workspace after run-time injections at step ``k`` (before the kernel's step ``k``): the
+    fault tables rebuilt from the Python injector and sensor model, the kernel's own fault state carried
+    over. Returns ``(w, sf_objs, again)`` (``sf_objs``: the sensor-fault objects in the kernel's row
+    order; ``again``: a cleared sensor fault is still in the tables, repack at step ``k + 1``);
+    ``dead``: ids of the sensor faults already kept once after their clear (updated in place).
+
+    * actuator faults (``fi``/``fv``): the injector only appends items (a clear sets ``end_s``): old rows
+      keep their kernel state (``on``, held value) with the injector's ``end_s``; new rows are packed;
+    * sensor faults (``sfi`` + two ``fdat`` rows each): matched by object; a fault added here was
+      added in the reference after measurement ``k`` (its poll follows the measurement), so its shape
+      values up to step ``k`` are zeroed and its own draws start at measurement ``k + 1``; a cleared
+      fault (removed by ``clear_runtime`` after measurement ``k`` in the reference) keeps its rows for
+      measurement ``k`` (values zeroed after it) and loses them at the repack of step ``k + 1`` (then,
+      as in the reference, nothing updates that channel's recorded sensor-fault error any more);
+    * links (measurement and command): source indices and window flags from the Python banks (pure
+      functions of the shapes and draws); the sent-sample history of a column linked before is the
+      kernel's (the Python bank's copy is not updated by the compiled loop), a new column's comes
+      from the bank's priming (command links: the kernel's last command, see :func:`_poll`).
+    """
+    n_t = int(K.workspace_part(w, "dims")[K.D_FDAT])
+    old_fdat = K.workspace_part(w, "fdat").reshape((-1, n_t))
+    old_fi = K.workspace_part(w, "fi").reshape((-1, K.FI_COLS))
+    old_sfi = K.workspace_part(w, "sfi").reshape((-1, SK.SFI_COLS))
+    old_slink = K.workspace_part(w, "slink").copy()
+    old_clink = K.workspace_part(w, "clink").copy()
+    items = injector.items
+    n_old = old_fi.shape[0]
+    fi = np.zeros((len(items), K.FI_COLS))
+    fv = np.zeros((len(items), n_t))
+    fi[:n_old] = old_fi
+    fv[:n_old] = old_fdat[:n_old]
+    for m in range(n_old, len(items)):
+        _pack_item(items[m], fi[m], fv[m])
+    for m, it in enumerate(items):
+        fi[m, K.FI_END] = it.end_s
+    # sensor faults
+    from ..flight.sensors import FAULT_CHANNELS
+
+    row0 = len(items)
+    live = {id(f) for _, f in sensors.faults}
+    # the kernel's list: its faults in order (a fault cleared now stays until measurement k, taken
+    # before the clear in the reference, and is dropped at the next step's repack), then the new ones
+    kept = []
+    for j, f in enumerate(sf_objs):
+        if id(f) in live:
+            kept.append((j, f))
+        elif id(f) not in dead:  # cleared at this step: kept once
+            dead.add(id(f))
+            kept.append((j, f))
+    known = {id(f) for _, f in kept}
+    rows = kept + [(None, f) for _, f in sensors.faults if id(f) not in known]
+    chans = {id(f): ch for ch, f in sensors.faults}
+    sfi = np.zeros((len(rows), SK.SFI_COLS))
+    sfd = np.zeros((2 * len(rows), n_t))
+    for i, (j, f) in enumerate(rows):
+        if j is not None:
+            sfi[i] = old_sfi[j]
+            r = int(old_sfi[j, SK.SFI_ROW])
+            sfd[2 * i:2 * i + 2] = old_fdat[r:r + 2]
+            if id(f) not in live:
+                sfd[2 * i, k + 1:] = 0.0  # cleared: no effect after measurement k
+        else:
+            ch = chans[id(f)]
+            sfi[i, SK.SFI_CH] = FAULT_CHANNELS.index(ch)
+            sfi[i, SK.SFI_MODE] = SK.SENSOR_MODE_CODES[f.mode]
+            sfi[i, SK.SFI_PROB] = f.probability
+            if f.mode == "spike" and not 0.0 <= f.probability <= 1.0:
+                raise ValueError(f"spike: probability must be in [0, 1], got {f.probability}")
+            vals = np.asarray(f.shape.values(injector.t), dtype=float)
+            vals[:k + 1] = 0.0
+            sfd[2 * i] = vals
+            if f.mode == "noise":
+                sfd[2 * i + 1, k + 1:] = f._rng.standard_normal(n_t - k - 1)
+            elif f.mode == "spike":
+                sfd[2 * i + 1, k + 1:] = f._rng.random(n_t - k - 1)
+        sfi[i, SK.SFI_ROW] = row0 + 2 * i
+    # links
+    r_sl = row0 + sfd.shape[0]
+    slink, slrows = SK.pack_links(sensors.links, r_sl, False, 9)
+    r_cl = r_sl + slrows.shape[0]
+    clink, clrows = SK.pack_links(injector.links, r_cl, True, 6)
+    for new, lrows, r0, old in ((slink, slrows, r_sl, old_slink), (clink, clrows, r_cl, old_clink)):
+        for c in range(new.shape[0]):
+            if new[c] >= 0 and old[c] >= 0:
+                lrows[int(new[c]) - r0 + 1] = old_fdat[int(old[c]) + 1]
+    fdat = np.zeros((r_cl + clrows.shape[0], n_t))
+    o = 0
+    for block in (fv, sfd, slrows, clrows):
+        if block.shape[0]:
+            fdat[o:o + block.shape[0]] = block
+        o += block.shape[0]
+    parts = {n: K.workspace_part(w, n) for n in K.WORK_PARTS}
+    parts.update(fi=fi, evb=np.zeros(1 + 2 * len(items)), sfi=sfi, slink=slink, clink=clink, fdat=fdat)
+    return K.build_workspace(parts), [f for _, f in rows], any(id(f) not in live for _, f in rows)
+
+
+def _command_link_events_from(bank, k) -> dict[int, list[tuple[str, str, str]]]:
+    """:func:`_command_link_events` for steps ``>= k`` after run-time link injections (a window opened
+    before ``k`` closes at its end step; a cleared one at the clear's step)."""
+    out: dict[int, list] = {}
+    if bank is None:
+        return out
+    evs = []
+    for j, f in enumerate(bank.faults):
+        if f.onset_k < min(f.end_k, bank.n):
+            if f.onset_k >= k:
+                evs.append((f.onset_k, j, ("fault_onset", f.label, f.channel)))
+            if k <= f.end_k < bank.n:
+                evs.append((f.end_k, j, ("fault_end", f.label, f.channel)))
+    for kk, _, ev in sorted(evs, key=lambda e: (e[0], e[1])):
+        out.setdefault(kk, []).append(ev)
+    return out

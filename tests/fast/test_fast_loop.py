@@ -265,7 +265,7 @@ def test_covers_reasons():
         def poll_injections(self, t_s):
             return [InjectedFault("aileron", "bias", 0.1)]
 
-    assert loop.covers(sc, "ndi", [Poller()]) == "run-time injection sinks (poll_injections)"
+    assert loop.covers(sc, "ndi", [Poller()]) is None  # polled by the compiled loop (test_fast_loop_injections)
     from aftc_flight.flight import sensors
 
     with pytest.MonkeyPatch.context() as mp:  # a replaced reference piece: the reference flies it
