@@ -251,10 +251,12 @@ def test_ground_station_delayed_servo_and_intermittent_gyro_fly_on_the_yf22(clie
     def intermittent(t):
         client.send(client.command_long(420, GYRO, INTERMITTENT, 0))  # p, q, r at FI_LNK_DROP_P = 0.5
         client.send(client.command_long(420, 100, INTERMITTENT, 0))  # battery: refused with a reason
+        client.send(client.command_long(420, AIRSPEED, DELAYED, 1))  # vt measurement link, FI_LNK_DELAY_S
 
     def ok(t):
         client.send(client.command_long(420, SERVO, 0, 5))
         client.send(client.command_long(420, GYRO, 0, 0))
+        client.send(client.command_long(420, AIRSPEED, 0, 1))
 
     log = InjectionLog(sink)
     kw = {"engine": engine} if "engine" in inspect.signature(runner.run).parameters else {}
@@ -264,7 +266,7 @@ def test_ground_station_delayed_servo_and_intermittent_gyro_fly_on_the_yf22(clie
     assert res.engine in (("python",) if engine == "python" else ("python", "compiled"))
     got = by_type(client.receive(0.2))
     assert [m.result for m in got["COMMAND_ACK"]] == [MAV_RESULT_DENIED, MAV_RESULT_ACCEPTED, MAV_RESULT_ACCEPTED,
-                                                      MAV_RESULT_UNSUPPORTED, MAV_RESULT_ACCEPTED, MAV_RESULT_ACCEPTED]
+                                                      MAV_RESULT_UNSUPPORTED, MAV_RESULT_ACCEPTED] + [MAV_RESULT_ACCEPTED] * 3
     texts = statustexts(got)
     assert "failure injection disabled (SYS_FAILURE_EN=0)" in texts
     assert "inject delayed 0.15 s: servo 5 (rudder_left)" in texts
@@ -273,7 +275,8 @@ def test_ground_station_delayed_servo_and_intermittent_gyro_fly_on_the_yf22(clie
     steps = {(f.channel, f.mode): round(t / DT) for t, f in log.got}
     k0, kg = steps[("rudder_left", "delay")], steps[("q", "dropout")]
     k1 = steps[("rudder_left", "clear")]
-    assert steps[("q", "clear")] == k1 and round(1.0 / DT) <= k0 <= round(1.0 / DT) + 3 and k0 < kg < k1
+    kv = steps[("vt", "delay")]
+    assert steps[("q", "clear")] == steps[("vt", "clear")] == k1 and kv == kg and round(1.0 / DT) <= k0 <= round(1.0 / DT) + 3 and k0 < kg < k1
 
     # DELAYED: the rudder_left surface follows its command round(delay/dt) steps late, exactly
     n = round(delay_s / DT)
@@ -298,7 +301,17 @@ def test_ground_station_delayed_servo_and_intermittent_gyro_fly_on_the_yf22(clie
         print(f"{ax}: {held.mean():.3f} of the samples held while intermittent")
         assert 0.3 < held.mean() < 0.7, (ax, held.mean())
         assert np.all(np.isin(meas[win], true[kg:k1 + 1]))  # every reading is a true sample, maybe an old one
+    # DELAYED airspeed: the controller's vt is the clean vt of round(delay/dt) steps earlier (held until
+    # the first delayed sample arrives; the measurement link starts with the next measurement)
+    vt = res.signals["vt_mps"]
+    clean = vt - res.signals["sensor_fault_vt_mps"]  # the sensor's own output (no noise here: the truth)
+    k = np.arange(kv + 1, k1 + 1)
+    assert np.array_equal(vt[k], clean[np.maximum(kv, k - n)])
+    assert not np.array_equal(vt[k], clean[np.maximum(kv, k - n - 1)])  # not n + 1 steps
+    assert not np.array_equal(vt[k], clean[np.maximum(kv, k - n + 1)])  # nor n - 1
+    assert np.array_equal(vt[:kv + 1], clean[:kv + 1]) and np.array_equal(vt[k1 + 1:], clean[k1 + 1:])
+    assert np.max(np.abs(vt[k] - clean[k])) > 1e-3  # the aircraft's speed changed meanwhile
     kinds = [(ev.kind, ev.channel) for ev in res.events]
     assert ("fault_onset", "rudder_left") in kinds and ("fault_end", "rudder_left") in kinds
     assert ("fault_onset", "q") in kinds and ("fault_end", "q") in kinds
-    assert sink.stats["injections_accepted"] == 4 and sink.stats["injections_denied"] == 2
+    assert sink.stats["injections_accepted"] == 6 and sink.stats["injections_denied"] == 2
