@@ -178,6 +178,8 @@ def map_inject_failure(
     InjectionDecision
     """
     latest = latest or {}
+    if dt_s is not None and not (isinstance(dt_s, (int, float)) and math.isfinite(dt_s) and dt_s > 0):
+        raise ValueError(f"map_inject_failure: dt_s must be a finite step > 0 s, got {dt_s!r}")
     vals = (unit, failure_type, instance)
     if not all(isinstance(v, (int, float)) and math.isfinite(v) and float(v).is_integer() for v in vals):
         shown = ", ".join(f"{v:g}" if isinstance(v, (int, float)) else repr(v) for v in vals)

@@ -91,6 +91,12 @@ def test_delay_of_exactly_half_a_step_or_more_is_accepted():
     assert inject(SERVO, DELAYED, 1, delay_s=0.004, dt_s=None).result == MAV_RESULT_ACCEPTED  # dt unknown
 
 
+def test_a_bad_step_is_a_programming_error_not_a_decision():
+    for bad in (0.0, -DT, float("nan"), float("inf")):
+        with pytest.raises(ValueError, match="dt_s must be a finite step > 0 s"):
+            inject(SERVO, DELAYED, 5, dt_s=bad)
+
+
 def test_which_runs_fly_link_faults():
     names = ("phi_deg",)
     assert runtime_link_faults(RunMeta("s", "yf22", "ndi", DT, 1.0, names))
