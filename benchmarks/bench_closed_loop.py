@@ -27,7 +27,8 @@ it measures what the CLI runs; ``OPENBLAS_NUM_THREADS=2 python benchmarks/bench_
 the threaded figure.
 
 Usage: ``python benchmarks/bench_closed_loop.py [controller] [--repeat N] [--duration S] [--no-compile]``
-(``--breakdown`` prints the reference loop's per-component µs, as before).
+(``--breakdown`` prints the reference loop's per-component µs, as before; ``--mavlink`` measures what
+polling the real MavlinkSink for run-time injections costs per step, see :func:`mavlink_poll_cost`).
 
 Measured (14:40 UTC, load average 1.8-2.0, medians of 7, 4801 steps, active FTC): bare JSBSim 5.0 µs/step;
 with ``OPENBLAS_NUM_THREADS=1`` compiled loop 14.2 µs/step (ratio 0.351, CPU-time ratio 0.351, median
@@ -181,6 +182,8 @@ def main() -> None:
     ap.add_argument("--duration", type=float, default=None, help="seconds of flight (default: the scenario's)")
     ap.add_argument("--no-compile", action="store_true", help="skip the compile-time measurement")
     ap.add_argument("--breakdown", action="store_true")
+    ap.add_argument("--mavlink", action="store_true",
+                    help="also measure the per-step cost of polling the MavlinkSink for injections")
     a = ap.parse_args()
     ctrl = a.controller
     sc = load_scenario(SCENARIO)
@@ -238,6 +241,75 @@ def main() -> None:
               f"{warm:.2f} s")
     if a.breakdown:
         breakdown(sc, ctrl)
+    if a.mavlink:
+        mavlink_poll_cost(sc, ctrl, a.repeat)
+
+
+class _NoPoll:
+    """The same MavlinkSink without ``poll_injections`` (what the run costs with the link but no polls)."""
+
+    def __init__(self, inner):
+        self.inner = inner
+
+    def start(self, meta):
+        self.inner.start(meta)
+
+    def step_row(self, t_s, row):
+        self.inner.step_row(t_s, row)
+
+    def step_block(self, t_s, rows):
+        self.inner.step_block(t_s, rows)
+
+    def event(self, ev):
+        self.inner.event(ev)
+
+    def finish(self, res):
+        self.inner.finish(res)
+
+
+def mavlink_poll_cost(sc, ctrl: str, repeat: int) -> None:
+    """µs per step of polling the real :class:`~aftc_flight.telemetry.mavlink_link.MavlinkSink` for run-time
+    injections in the compiled loop: the sink at its default rates (UDP to a local socket nobody reads)
+    with ``poll_every_steps`` 1 (the reference's cadence, the default), 12 (one 0.1 s block) and
+    without polls; plus the bare cost of one ``poll_injections`` call (no inbound traffic)."""
+    import socket
+
+    from aftc_flight.telemetry.mavlink_link import MavlinkSink
+
+    rx = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    rx.bind(("127.0.0.1", 0))
+    port = rx.getsockname()[1]
+    med = statistics.median
+    res: dict[str, list[float]] = {"every step (1)": [], "every 12 steps": [], "no polls": []}
+    dt = float(sc.dt_s)
+    try:
+        for _ in range(repeat):
+            for label in res:
+                sink = MavlinkSink(f"udpout:127.0.0.1:{port}")
+                sinks = [_NoPoll(sink)] if label == "no polls" else [sink]
+                n_poll = 12 if label == "every 12 steps" else 1
+                marks = []
+                r = loop.run(sc, ctrl, seed=1, sinks=sinks, poll_every_steps=n_poll,
+                             progress=lambda t: marks.append((time.perf_counter(), t)))
+                assert r.engine == "compiled", r.message
+                (w0, t0), (w1, t1) = marks[0], marks[-1]
+                res[label].append((w1 - w0) / round((t1 - t0) / dt) * 1e6)
+        sink = MavlinkSink(f"udpout:127.0.0.1:{port}")
+        n = 100_000
+        poll = sink.poll_injections
+        t0 = time.perf_counter()
+        for k in range(n):
+            poll(k * dt)
+        call_us = (time.perf_counter() - t0) / n * 1e6
+        sink.close()
+    finally:
+        rx.close()
+    print(f"MavlinkSink (default rates) in the compiled loop, loop us/step, medians of {repeat}:")
+    for label, v in res.items():
+        print(f"  polled {label:16s}: {med(v):6.1f} us/step  (runs: {', '.join(f'{x:.1f}' for x in v)})")
+    print(f"  per-step polling costs {med(res['every step (1)']) - med(res['no polls']):+.1f} us/step "
+          f"(every 12 steps: {med(res['every 12 steps']) - med(res['no polls']):+.1f}); one poll_injections call "
+          f"without inbound traffic: {call_us:.2f} us (inbound read at the sink's rx_rate_hz)")
 
 
 if __name__ == "__main__":
