@@ -46,6 +46,7 @@ import math
 from dataclasses import dataclass
 from typing import Mapping, Sequence
 
+from ..core.modes import mode_from_mavlink
 from ..runtime import InjectedFault
 
 # MAVLink enum values (common.xml); literal so this module does not import pymavlink.
@@ -120,8 +121,9 @@ def _link_faults(
     if not link_faults:
         return InjectionDecision(
             MAV_RESULT_UNSUPPORTED, (), f"inject: {tname} unsupported, no link faults")
-    if failure_type == FAILURE_TYPE_DELAYED:
-        mode, mag = "delay", float(settings.link_delay_s)
+    mode = mode_from_mavlink("link", failure_type)  # DELAYED -> delay, INTERMITTENT -> dropout
+    if mode == "delay":
+        mag = float(settings.link_delay_s)
         if not (math.isfinite(mag) and mag >= 0.0):
             return InjectionDecision(MAV_RESULT_DENIED, (), f"inject delayed: FI_LNK_DELAY_S {mag:g} < 0")
         if mag == 0.0:
@@ -130,7 +132,7 @@ def _link_faults(
             return InjectionDecision(MAV_RESULT_DENIED, (), f"inject delayed: FI_LNK_DELAY_S {mag:g} < dt/2")
         label = f"{mag:g} s"
     else:
-        mode, mag = "dropout", float(settings.link_drop_p)
+        mag = float(settings.link_drop_p)
         if not (math.isfinite(mag) and 0.0 <= mag <= 1.0):
             return InjectionDecision(MAV_RESULT_DENIED, (), f"inject intermittent: FI_LNK_DROP_P {mag:g} not in 0..1")
         if mag == 0.0:
