@@ -13,8 +13,8 @@ Inbound: COMMAND_LONG REQUEST_MESSAGE / REQUEST_AUTOPILOT_CAPABILITIES (AUTOPILO
 and the streamed messages), SET_MESSAGE_INTERVAL, INJECT_FAILURE (see :mod:`.mavlink_inject`; guarded
 by ``SYS_FAILURE_EN``; COMMAND_ACK then a STATUSTEXT with what was injected or why it was refused;
 DELAYED / INTERMITTENT become link faults where the runner flies them, :func:`runtime_link_faults`),
-anything else COMMAND_ACK UNSUPPORTED; the parameter protocol over :class:`.mavlink_params.ParamTable`; an empty mission list; TIMESYNC. With a key every inbound frame must
-be signed with it and newer than the stream's last one; others are dropped and counted in ``stats``.
+anything else COMMAND_ACK UNSUPPORTED; the parameter protocol over :class:`.mavlink_params.ParamTable`;
+an empty mission list; TIMESYNC. With a key every inbound frame must be signed with it and newer than the stream's last one; others are dropped and counted in ``stats``.
 Every frame sent and every valid frame received goes to the tlog.
 
 Cost: the streamed messages are framed by :class:`.mavlink_frames.FrameEncoder` (the bytes pymavlink
