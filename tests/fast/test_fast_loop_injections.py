@@ -145,6 +145,46 @@ def test_runtime_links_equal_the_reference():
     assert np.mean(np.diff(q[held]) == 0.0) > 0.5  # dropped samples are held
 
 
+def test_runtime_links_on_top_of_scripted_links_equal_the_reference():
+    """Scenario links (rudder command delay, q measurement dropout) already in the kernel's tables when
+    run-time links join them, on the same and on new columns; a scripted actuator fault too."""
+    sc = load_scenario(ROOT / "scenarios/realistic/aileron_bias_step.yaml")
+    data = sc.model_dump(by_alias=True)
+    faults = [{"channel": "rudder", "mode": "delay", "shape": {"type": "step", "start_s": 0.5, "amplitude_s": 0.05}},
+              {"channel": "q", "mode": "dropout", "shape": {"type": "step", "start_s": 0.6, "amplitude": 0.5,
+                                                            "end_s": 2.0}},
+              {"channel": "aileron", "mode": "bias", "shape": {"type": "step", "start_s": 0.7,
+                                                               "amplitude_deg": 3.0}}]
+    sc = validate_scenario(dict(data, duration_s=2.4, faults=faults))
+    plan = [(0.9, InjectedFault("rudder_left", "dropout", 0.6, source="test")),   # a linked column
+            (1.0, InjectedFault("stabilator_left", "delay", 0.1, source="test")),  # a new column
+            (1.1, InjectedFault("q", "delay", 0.05, source="test")),                # a linked sensor
+            (1.2, InjectedFault("r", "dropout", 0.8, source="test")),               # a new sensor
+            (1.3, InjectedFault("r", "bias", 1.0 * D2R, source="test")),
+            (1.8, InjectedFault(None, "clear", 0.0, clear=True, source="test"))]
+    ref, fast, p_ref, p_fast = _fly(sc, "active-ftc", plan)
+    _assert_same(ref, fast, p_ref, p_fast)
+    assert ref.status == "ok", ref.message
+    labels = [e.text for e in ref.events if e.kind == "fault_onset"]
+    # the reference gives no onset Event for a scripted measurement-link window (q dropout)
+    assert len(labels) == 7 and sum(x.startswith("runtime") for x in labels) == 5, labels
+
+
+class _BlockPoller(_Poller):
+    def step_block(self, t_s, rows):
+        self.rows.extend((float(t), list(r)) for t, r in zip(t_s, rows))
+
+
+def test_block_sink_poller_equals_the_reference():
+    """A poller that takes blocks (``step_block``): polled every step all the same, so the flight and the
+    Events equal the reference's; the sink gets every row and the same Events, one block late at most."""
+    sc = _scenario(3.2)
+    p_ref, p_fast = _Poller(MIXED), _BlockPoller(MIXED)
+    ref = runner.run(sc, "active-ftc", sinks=[p_ref], **_REF_KW)
+    fast = loop.run(sc, "active-ftc", sinks=[p_fast])
+    _assert_same(ref, fast, p_ref, p_fast)
+
+
 def test_python_controller_path_with_injections():
     """A controller without a kernel (INDI, flown in Python between the compiled halves)."""
     sc = _scenario(2.2)
