@@ -8,6 +8,7 @@ rate samples, OK clears both, SYS_FAILURE_EN=0 still denies."""
 import inspect
 import math
 import os
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -26,6 +27,7 @@ os.environ.setdefault("MAVLINK20", "1")
 SERVOS = ("aileron_left", "aileron_right", "stabilator_left", "stabilator_right", "rudder_left", "rudder_right")
 SENSORS = ("p", "q", "r", "alpha", "beta", "phi", "theta", "psi", "vt")
 DT = 1.0 / 120.0
+ROOT = Path(__file__).resolve().parents[2]
 DELAYED, INTERMITTENT = 6, 7
 SERVO, GYRO, MAG, AIRSPEED = 102, 0, 2, 8
 
@@ -321,3 +323,28 @@ def test_ground_station_delayed_servo_and_intermittent_gyro_fly_on_the_yf22(clie
     assert ("fault_onset", "rudder_left") in kinds and ("fault_end", "rudder_left") in kinds
     assert ("fault_onset", "q") in kinds and ("fault_end", "q") in kinds
     assert sink.stats["injections_accepted"] == 6 and sink.stats["injections_denied"] == 2
+
+
+def test_fuel_cell_run_refuses_delayed_with_the_reason_and_still_takes_other_types(client):
+    """A plant whose runner flies no link faults (PEMFC): DELAYED is UNSUPPORTED with its STATUSTEXT and
+    nothing reaches the run; a WRONG on the same servo in the same breath is accepted and flown."""
+    from aftc_flight.plants import load_runner
+    from aftc_flight.scenario import load_scenario
+
+    sc = load_scenario(ROOT / "scenarios/pemfc/valve_faults_h2_failure.yaml").model_copy(update={"duration_s": 1.0})
+    sink = MavlinkSink("udpin:127.0.0.1:0")
+    client.target = sink.local_address
+
+    def both(t):
+        client.send(client.command_long(420, SERVO, DELAYED, 1))
+        client.send(client.command_long(420, SERVO, 4, 1))
+
+    log = InjectionLog(sink)
+    res = load_runner("pemfc").run(sc, "active-ftc", seed=1, sinks=[ScriptSink({0.3: both}), log, PumpSink(client)])
+    assert res.status == "ok", res.message
+    got = by_type(client.receive(0.2))
+    assert [m.result for m in got["COMMAND_ACK"]] == [MAV_RESULT_UNSUPPORTED, MAV_RESULT_ACCEPTED]
+    texts = statustexts(got)
+    assert texts[:2] == ["inject: delayed unsupported, no link faults", "inject wrong: servo 1 (u_h2)"]
+    assert [(f.channel, f.mode) for _, f in log.got] == [("u_h2", "bias")]
+    assert not sink.link_faults
