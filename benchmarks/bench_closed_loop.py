@@ -36,6 +36,11 @@ window 0.333; whole run() 17.1 µs/step, 0.291), Python loop 169.5 µs/step (0.0
 OpenBLAS threads compiled 24.5 µs/step (0.203; median window 14.6 µs, 0.328). NDI, 15 s, with
 ``OPENBLAS_NUM_THREADS=1``: compiled 11.8 µs/step (0.425). Compile with an empty numba cache 40.8 s;
 first call with a warm cache 0.3-0.5 s.
+
+``--mavlink`` (14:57 UTC, load 0.9-1.4, medians of 7, 40 s, active FTC): compiled loop with the real
+MavlinkSink at its default rates 22.7 µs/step polled every step (the default), 21.8 every 12 steps,
+21.3 without polls: per-step polling costs 1.4 µs/step (0.68 µs per ``poll_injections`` call); a whole
+run() with the MavlinkSink 25.5 µs/step against 193.5 in the reference loop.
 """
 
 from __future__ import annotations

@@ -27,6 +27,16 @@ OpenBLAS thread pools a busy-waiting worker thread takes the second core and the
 (the kernels' BLAS products are 3×6: one thread is all they use). Kernels compile once per machine
 (≈ 40 s with an empty numba cache; ≈ 0.3-0.5 s to load from the cache in a new process).
 
+Run-time injections (sinks with ``poll_injections``, e.g. the MAVLink sink's MAV_CMD_INJECT_FAILURE):
+polled before each step (``run(..., poll_every_steps=1)``, the reference's cadence: the same numbers);
+each fault goes through the reference's Python ``FaultInjector.inject`` and sensor model, and the
+kernel's fault tables are rebuilt from them with the kernel's own fault state carried over
+(:func:`_repack_faults`, ≈ 3 ms per injection on a 60 s flight). Polling the real MavlinkSink every
+step costs ≈ 1.4-2.5 µs/step (0.7 µs the call, the rest its 50 Hz inbound reads; the loop with the
+sink at its default rates ≈ 22.7 µs/step), every 12 steps ≈ 0.5-0.8 (benchmarks/bench_closed_loop.py
+``--mavlink``): the default stays 1, exact, for ≈ 6 % of the loop; a whole 40 s run with the MavlinkSink
+takes ≈ 25 µs/step here against ≈ 194 µs/step in the reference loop.
+
 Controllers: ``ndi`` runs :func:`~aftc_flight.fast.ndi_kernel.ndi_step` inside the step kernel;
 ``active-ftc`` runs the active-FTC kernel when :mod:`aftc_flight.fast.ftc_kernel` provides it; any other
 controller (or ``python_controller=True``) runs its Python class between two compiled halves of the
