@@ -250,7 +250,7 @@ def run(scenario, controller: str, *, seed: int | None = None, sinks: Sequence =
     block boundaries (0.1 s), so what they decide from the latest row (MAVLink STUCK: the current
     position) and when their inbound command was read is up to one block (0.1 s) late — the
     injection's latency is at most one block. A run that stops at step ``k`` (plant diverged,
-    crashed) has polled at ``k`` once more than the reference (the faults it returned are not flown).
+    crashed, lost control) does not poll at ``k``, as the reference.
     """
     if isinstance(poll_every_steps, bool) or not isinstance(poll_every_steps, (int, np.integer)) \
             or poll_every_steps < 1:
@@ -382,9 +382,11 @@ def run(scenario, controller: str, *, seed: int | None = None, sinks: Sequence =
         return (K.workspace_part(w, "c4"), K.workspace_part(w, "raw"), K.workspace_part(w, "meas"),
                 K.workspace_part(w, "out"), K.workspace_part(w, "wr"), K.workspace_part(w, "evb"),
                 K.workspace_part(w, "tr"), K.workspace_part(w, "scr")[5 * L.N_SURF:6 * L.N_SURF],
-                K.workspace_part(w, "rec").reshape((n_steps + 1, K.N_REC)))  # a view: the kernels write it
+                K.workspace_part(w, "rec").reshape((n_steps + 1, K.N_REC)),  # a view: the kernels write it
+                K.workspace_part(w, "pc"))
 
-    ftc_flags, raw, meas, out, wr, evb, tr, scr_u, rec = views(w)
+    ftc_flags, raw, meas, out, wr, evb, tr, scr_u, rec, pc_v = views(w)
+    truth_from_raw, status_check = SK.truth_from_raw, K.status_check
     pollers = [s for s in sinks if hasattr(s, "poll_injections")]
     poll_n = int(poll_every_steps)
     sf_objs = [f for _, f in sensors.faults]  # the kernel's sensor-fault rows, in order
@@ -431,7 +433,11 @@ def run(scenario, controller: str, *, seed: int | None = None, sinks: Sequence =
         if pollers and (k % poll_n == 0 or k == repack_k):
             # run-time injections (the reference polls after measurement k, before the faults of step k:
             # this step's measurement is not changed by them, see _repack_faults)
-            got, inj_ev = (_poll(pollers, k, k * dt, injector, sensors, scr_u) if k % poll_n == 0
+            due = k % poll_n == 0
+            if due and k > 0:  # the reference stops before polling when the last frame ended the run
+                truth_from_raw(raw, pc_v, tr)  # (the kernel recomputes the same truth from raw)
+                due = status_check(tr, ok) == 0
+            got, inj_ev = (_poll(pollers, k, k * dt, injector, sensors, scr_u) if due
                            else (False, no_events))
             if got or k == repack_k:
                 try:
@@ -440,7 +446,7 @@ def run(scenario, controller: str, *, seed: int | None = None, sinks: Sequence =
                 except ValueError as e:
                     status, msg, status_t = STATUS_ERROR, f"run-time injection: {str(e).splitlines()[0]}", k * dt
                     break
-                ftc_flags, raw, meas, out, wr, evb, tr, scr_u, rec = views(w)
+                ftc_flags, raw, meas, out, wr, evb, tr, scr_u, rec, pc_v = views(w)
                 wr7 = wr[0:7]
                 labels = [(it.label, it.channel) for it in injector.items]
                 link_events = _command_link_events_from(injector.links, k)

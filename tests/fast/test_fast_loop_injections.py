@@ -185,6 +185,18 @@ def test_block_sink_poller_equals_the_reference():
     _assert_same(ref, fast, p_ref, p_fast)
 
 
+def test_crash_after_an_injection_equals_the_reference():
+    """An elevator hardover at 40 m: the aircraft reaches the ground; same status, step and Events, and
+    no poll at the step the run stops at (the reference stops before polling)."""
+    sc = _scenario(4.0, scripted_sensor=False)
+    d = sc.model_dump(by_alias=True)
+    sc = validate_scenario(dict(d, initial=dict(d["initial"], altitude_m=40.0)))
+    plan = [(0.5, InjectedFault("elevator", "hardover", 25.0 * D2R, source="test"))]
+    ref, fast, p_ref, p_fast = _fly(sc, "ndi", plan)
+    _assert_same(ref, fast, p_ref, p_fast)
+    assert ref.status == "crashed" and len(p_fast.polls) == ref.time_s.size
+
+
 def test_python_controller_path_with_injections():
     """A controller without a kernel (INDI, flown in Python between the compiled halves)."""
     sc = _scenario(2.2)
