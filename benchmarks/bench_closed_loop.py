@@ -37,9 +37,10 @@ OpenBLAS threads compiled 24.5 µs/step (0.203; median window 14.6 µs, 0.328). 
 ``OPENBLAS_NUM_THREADS=1``: compiled 11.8 µs/step (0.425). Compile with an empty numba cache 40.8 s;
 first call with a warm cache 0.3-0.5 s.
 
-``--mavlink`` (14:57 UTC, load 0.9-1.4, medians of 7, 40 s, active FTC): compiled loop with the real
-MavlinkSink at its default rates 22.7 µs/step polled every step (the default), 21.8 every 12 steps,
-21.3 without polls: per-step polling costs 1.4 µs/step (0.68 µs per ``poll_injections`` call); a whole
+``--mavlink`` (15:01 UTC, load ≈ 1, medians of 7, 40 s, active FTC): compiled loop with the real
+MavlinkSink at its default rates 24.5 µs/step polled every step (the default), 22.6 every 12 steps,
+21.7 without polls: per-step polling costs 2.7 µs/step (0.9 µs per ``poll_injections`` call, ≈ 1 µs the
+loop's status check before a poll); before that check was added (14:57) 22.7 / 21.8 / 21.3. A whole
 run() with the MavlinkSink 25.5 µs/step against 193.5 in the reference loop.
 """
 

@@ -32,10 +32,11 @@ polled before each step (``run(..., poll_every_steps=1)``, the reference's caden
 each fault goes through the reference's Python ``FaultInjector.inject`` and sensor model, and the
 kernel's fault tables are rebuilt from them with the kernel's own fault state carried over
 (:func:`_repack_faults`, ≈ 3 ms per injection on a 60 s flight). Polling the real MavlinkSink every
-step costs ≈ 1.4-2.5 µs/step (0.7 µs the call, the rest its 50 Hz inbound reads; the loop with the
-sink at its default rates ≈ 22.7 µs/step), every 12 steps ≈ 0.5-0.8 (benchmarks/bench_closed_loop.py
-``--mavlink``): the default stays 1, exact, for ≈ 6 % of the loop; a whole 40 s run with the MavlinkSink
-takes ≈ 25 µs/step here against ≈ 194 µs/step in the reference loop.
+step costs ≈ 2.7 µs/step (0.7-0.9 µs the call, ≈ 1 µs the status check that skips the poll at a
+stopping step, the rest the sink's 50 Hz inbound reads; the loop with the sink at its default rates
+≈ 24.5 µs/step against 21.7 without polls), every 12 steps ≈ 0.8 (benchmarks/bench_closed_loop.py
+``--mavlink``): the default stays 1, exact, for ≈ 11 % of the loop; a whole 40 s run with the
+MavlinkSink takes ≈ 25-27 µs/step here against ≈ 194 µs/step in the reference loop.
 
 Controllers: ``ndi`` runs :func:`~aftc_flight.fast.ndi_kernel.ndi_step` inside the step kernel;
 ``active-ftc`` runs the active-FTC kernel when :mod:`aftc_flight.fast.ftc_kernel` provides it; any other
