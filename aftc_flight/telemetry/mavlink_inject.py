@@ -153,6 +153,7 @@ def map_inject_failure(
     latest: Mapping[str, float] | None = None,
     link_faults: bool = False,
     dt_s: float | None = None,
+    servo_angles: bool = True,
 ) -> InjectionDecision:
     """Decide a MAV_CMD_INJECT_FAILURE (see the module docstring for the mapping).
 
@@ -162,6 +163,11 @@ def map_inject_failure(
         COMMAND_LONG param1, param2, param3.
     servo_channels : sequence of str
         Actuator channel per servo output (index 0 = servo1).
+    servo_angles : bool
+        True when the servos are flight surfaces (angles): STUCK, GARBAGE and WRONG take their
+        magnitudes from ``FI_SRV_*_DEG`` / the ``surf_pos_*_deg`` feedback; False (the fuel cell's
+        valves, in native units) makes those three UNSUPPORTED with the reason instead of injecting a
+        number of degrees read as valve units.
     sensor_channels : sequence of str
         Sensor channels the plant supports.
     settings : InjectionSettings
@@ -201,6 +207,10 @@ def map_inject_failure(
         what = "all servos" if inst == 0 else f"servo {inst} ({targets[0]})"
         if ft in (FAILURE_TYPE_DELAYED, FAILURE_TYPE_INTERMITTENT):
             return _link_faults(ft, targets, what=what, settings=settings, link_faults=link_faults, dt_s=dt_s)
+        if not servo_angles and ft in (FAILURE_TYPE_STUCK, FAILURE_TYPE_GARBAGE, FAILURE_TYPE_WRONG):
+            # FI_SRV_*_DEG and the surf_pos_*_deg feedback are angles; these servos (valves) are not
+            return InjectionDecision(MAV_RESULT_UNSUPPORTED, (),
+                                     f"inject {tname}: servo is a valve, not an angle")
         faults = []
         for ch in targets:
             if ft == FAILURE_TYPE_OK:

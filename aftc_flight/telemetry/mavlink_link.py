@@ -286,6 +286,8 @@ class MavlinkSink:
                     if n.startswith("surf_pos_") and n.endswith("_deg")]
         plant = PLANTS.get(meta.plant)
         self.servo_channels = tuple(surfaces) if surfaces else (plant.actuator_channels if plant else ())
+        # servo magnitudes (FI_SRV_*_DEG, surface position feedback) are angles only for flight surfaces
+        self.servo_angles = bool(surfaces)
         # sensor failure units: the channels the runner says it injects at run time (RunMeta.extra), else
         # the plant's sensor channels if this sink was built with sensor_faults=True
         runtime_sensors = (meta.extra or {}).get("runtime_sensor_channels")
@@ -837,7 +839,8 @@ class MavlinkSink:
         decision = map_inject_failure(
             msg.param1, msg.param2, msg.param3, servo_channels=self.servo_channels,
             sensor_channels=self.sensor_channels, settings=injection_settings(self.params),
-            latest=self._latest(), link_faults=self.link_faults, dt_s=self.meta.dt_s)
+            latest=self._latest(), link_faults=self.link_faults, dt_s=self.meta.dt_s,
+            servo_angles=self.servo_angles)
         self._ack(msg, decision.result)
         self.send_statustext(decision.text, 4, self._t)
         if decision.result == MAV_RESULT_ACCEPTED:

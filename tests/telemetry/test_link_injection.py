@@ -327,7 +327,9 @@ def test_ground_station_delayed_servo_and_intermittent_gyro_fly_on_the_yf22(clie
 
 def test_fuel_cell_run_refuses_delayed_with_the_reason_and_still_takes_other_types(client):
     """A plant whose runner flies no link faults (PEMFC): DELAYED is UNSUPPORTED with its STATUSTEXT and
-    nothing reaches the run; a WRONG on the same servo in the same breath is accepted and flown."""
+    nothing reaches the run; WRONG (a bias in degrees, FI_SRV_BIAS_DEG) does not apply to a valve and
+    is UNSUPPORTED with its reason too; a SLOW (fraction of effectiveness lost) on the same servo in the
+    same breath is accepted and flown."""
     from aftc_flight.plants import load_runner
     from aftc_flight.scenario import load_scenario
 
@@ -338,13 +340,17 @@ def test_fuel_cell_run_refuses_delayed_with_the_reason_and_still_takes_other_typ
     def both(t):
         client.send(client.command_long(420, SERVO, DELAYED, 1))
         client.send(client.command_long(420, SERVO, 4, 1))
+        client.send(client.command_long(420, SERVO, 5, 1))
 
     log = InjectionLog(sink)
     res = load_runner("pemfc").run(sc, "active-ftc", seed=1, sinks=[ScriptSink({0.3: both}), log, PumpSink(client)])
     assert res.status == "ok", res.message
     got = by_type(client.receive(0.2))
-    assert [m.result for m in got["COMMAND_ACK"]] == [MAV_RESULT_UNSUPPORTED, MAV_RESULT_ACCEPTED]
+    assert [m.result for m in got["COMMAND_ACK"]] == [MAV_RESULT_UNSUPPORTED, MAV_RESULT_UNSUPPORTED,
+                                                      MAV_RESULT_ACCEPTED]
     texts = statustexts(got)
-    assert texts[:2] == ["inject: delayed unsupported, no link faults", "inject wrong: servo 1 (u_h2)"]
-    assert [(f.channel, f.mode) for _, f in log.got] == [("u_h2", "bias")]
+    assert texts[:3] == ["inject: delayed unsupported, no link faults",
+                         "inject wrong: servo is a valve, not an angle", "inject slow: servo 1 (u_h2)"]
+    assert all(len(t) <= 50 for t in texts[:3])
+    assert [(f.channel, f.mode) for _, f in log.got] == [("u_h2", "loss_of_effectiveness")]
     assert not sink.link_faults
