@@ -258,19 +258,25 @@ def test_runtime_link_injections_fly_and_clear():
     assert any(e.kind == "status" and "shorter than half a step" in e.text for e in r.events)
 
 
-def test_mavlink_delayed_and_intermittent_are_declined_with_a_reason():
-    """The telemetry part's MAV_CMD_INJECT_FAILURE mapping does not (yet) map DELAYED/INTERMITTENT onto
-    the link modes the runner flies: the ground station gets UNSUPPORTED, and nothing is injected."""
+def test_mavlink_delayed_and_intermittent_map_onto_the_runner_link_modes():
+    """MAV_CMD_INJECT_FAILURE DELAYED/INTERMITTENT become the link modes this runner flies (servo: command
+    link, gyro: measurement link) when the sink says the run flies link faults; otherwise UNSUPPORTED
+    with the reason and nothing injected."""
     from aftc_flight.telemetry.mavlink_inject import (FAILURE_UNIT_SENSOR_GYRO, FAILURE_UNIT_SYSTEM_SERVO,
-                                                      MAV_RESULT_UNSUPPORTED, InjectionSettings,
-                                                      map_inject_failure)
+                                                      MAV_RESULT_ACCEPTED, MAV_RESULT_UNSUPPORTED,
+                                                      InjectionSettings, map_inject_failure)
 
     for unit, ft in ((FAILURE_UNIT_SYSTEM_SERVO, 6), (FAILURE_UNIT_SYSTEM_SERVO, 7), (FAILURE_UNIT_SENSOR_GYRO, 6),
                      (FAILURE_UNIT_SENSOR_GYRO, 7)):
-        d = map_inject_failure(unit, ft, 1, servo_channels=SURFACES, sensor_channels=("p", "q", "r"),
-                               settings=InjectionSettings())
+        kw = dict(servo_channels=SURFACES, sensor_channels=("p", "q", "r"), settings=InjectionSettings(),
+                  dt_s=1.0 / 120.0)
+        d = map_inject_failure(unit, ft, 1, **kw)
         assert d.result == MAV_RESULT_UNSUPPORTED and d.faults == ()
         assert ("delayed" if ft == 6 else "intermittent") in d.text and "unsupported" in d.text
+        d = map_inject_failure(unit, ft, 1, link_faults=True, **kw)
+        assert d.result == MAV_RESULT_ACCEPTED
+        channel = SURFACES[0] if unit == FAILURE_UNIT_SYSTEM_SERVO else "p"
+        assert [(f.channel, f.mode) for f in d.faults] == [(channel, "delay" if ft == 6 else "dropout")]
 
 
 def test_shipped_link_scenarios_validate_and_pass_the_preflight_hook():
