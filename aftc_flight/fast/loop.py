@@ -712,6 +712,8 @@ def _repack_faults(w, k, injector, sensors, sf_objs, dead):
         elif id(f) not in dead:  # cleared at this step: kept once
             dead.add(id(f))
             kept.append((j, f))
+        else:  # dropped now (its id may be reused by a later fault object)
+            dead.discard(id(f))
     known = {id(f) for _, f in kept}
     rows = kept + [(None, f) for _, f in sensors.faults if id(f) not in known]
     chans = {id(f): ch for ch, f in sensors.faults}

@@ -197,6 +197,26 @@ def test_crash_after_an_injection_equals_the_reference():
     assert ref.status == "crashed" and len(p_fast.polls) == ref.time_s.size
 
 
+def test_sensor_clear_and_reinject_on_one_step_equals_the_reference():
+    """A clear and a new fault on the same channel at one step, cleared again later, and a cadence > 1."""
+    sc = _scenario(2.4)
+    plan = [(0.5, InjectedFault("q", "bias", 1.0 * D2R, source="test")),
+            (1.0, InjectedFault("q", "clear", 0.0, clear=True, source="test")),
+            (1.0, InjectedFault("q", "scale", 0.5, source="test")),
+            (1.5, InjectedFault("q", "clear", 0.0, clear=True, source="test")),
+            (1.5, InjectedFault("q", "spike", 3.0 * D2R, source="test")),
+            (2.0, InjectedFault(None, "clear", 0.0, clear=True, source="test"))]
+    ref, fast, p_ref, p_fast = _fly(sc, "active-ftc", plan)
+    _assert_same(ref, fast, p_ref, p_fast)
+    e = ref.signals["sensor_fault_q_dps"]
+    t = ref.time_s
+    assert np.allclose(e[(t > 0.51) & (t < 1.0)], 1.0) and np.all(e[(t > 1.01) & (t < 1.5)] != 1.0)
+    p2 = _Poller(plan)
+    r2 = loop.run(sc, "active-ftc", sinks=[p2], poll_every_steps=5)
+    assert r2.status == "ok" and len(p2.polls) == len(range(0, t.size, 5))
+    assert [x.t_s for x in r2.events if x.channel == "q"] == [0.5, 1.0, 1.0, 1.5, 1.5, 2.0]
+
+
 def test_python_controller_path_with_injections():
     """A controller without a kernel (INDI, flown in Python between the compiled halves)."""
     sc = _scenario(2.2)
