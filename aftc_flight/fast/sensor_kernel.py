@@ -408,6 +408,9 @@ def measure(tr, sp, ss, z, meas, k, sfi, sfd, serr, slink, has_links):
     meas[L.M_VT] = _scalar(sp, z, 3, tr[T_VT])
     if n_sf or has_links:
         _apply_sensor_faults(k, sfi, sfd, meas, serr, 5, 9, slink)
+    else:  # no fault (any more: the last run-time one was cleared): they add nothing (as the reference)
+        for i in range(serr.shape[0]):
+            serr[i] = 0.0
     meas[L.M_ALT] = _scalar(sp, z, 4, tr[T_ALT])
     meas[L.M_GAMMA] = tr[T_GAMMA]
     meas[L.M_QBAR] = tr[T_QBAR]

@@ -320,3 +320,54 @@ def test_mavlink_inject_failure_end_to_end_compiled(tmp_path):
     assert det and onset[0].t_s < det[0].t_s < onset[0].t_s + 0.6
     texts = [m.text for m in msgs if m.get_type() == "STATUSTEXT"]
     assert any("aileron" in x for x in texts), texts
+
+
+@pytest.mark.jsbsim
+def test_sensor_fault_record_returns_to_zero_after_the_last_runtime_clear():
+    """After a run-time clear of the only sensor fault, ``sensor_fault_*`` is 0 again (both engines)."""
+    import math
+
+    from aftc_flight.flight import runner
+    from aftc_flight.runtime import InjectedFault
+    from aftc_flight.scenario import load_scenario
+
+    sc = load_scenario(str(Path(__file__).resolve().parents[2] / "scenarios/realistic/aileron_bias_step.yaml"))
+    sc = sc.model_copy(update={"duration_s": 3.0})
+
+    class Poller:
+        def __init__(self):
+            self.done = set()
+
+        def start(self, meta):
+            pass
+
+        def step(self, t_s, values):
+            pass
+
+        def step_row(self, t_s, row):
+            pass
+
+        def event(self, ev):
+            pass
+
+        def finish(self, res):
+            pass
+
+        def poll_injections(self, t_s):
+            if t_s >= 1.0 and "on" not in self.done:
+                self.done.add("on")
+                return [InjectedFault("q", "bias", math.radians(2.0))]
+            if t_s >= 2.0 and "off" not in self.done:
+                self.done.add("off")
+                return [InjectedFault("q", "clear", 0.0, clear=True)]
+            return []
+
+    out = {}
+    for engine in ("python", "compiled"):
+        res = runner.run(sc, "ndi", sinks=[Poller()], engine=engine)
+        assert res.engine == engine and res.status == "ok"
+        q, t = res.signals["sensor_fault_q_dps"], res.time_s
+        assert np.allclose(q[(t > 1.1) & (t < 1.9)], 2.0) and np.all(q[t > 2.1] == 0.0)
+        out[engine] = res
+    for name, ref in out["python"].signals.items():
+        assert np.array_equal(ref, out["compiled"].signals[name], equal_nan=True), name
