@@ -13,8 +13,9 @@ step (``time.thread_time``: what the loop pays), and the whole process's CPU tim
 ``--mode loop``: end-to-end throughput ratio telemetry on (Rerun save + MAVLink at default rates) / off
 on the paper aileron scenario, alternating runs so both see the same machine load, for each
 ``--durations``: on the compiled loop (``aftc_flight.fast.loop``) when it exists and covers the
-scenario (``covers(scenario, controller, sinks)`` is None; it refuses sinks that poll run-time
-injections, so the MAVLink sink is then measured through its outbound side only), and on the Python
+scenario (``covers(scenario, controller, sinks)`` is None; since the compiled loop polls run-time
+injections every step, the full MAVLink sink is measured; ``OutboundOnly`` is used only when a loop
+refuses pollers), and on the Python
 flight runner (``--python``, or when the compiled loop is unavailable). ``--synthetic`` uses the SyntheticFlight
 stream as the "loop" instead (a cheap loop, so the ratio is a worst case).
 
@@ -222,8 +223,8 @@ def sinks_mode(a) -> None:
 # ----------------------------------------------------------------------------------------- loop mode
 class OutboundOnly:
     """A MavlinkSink seen without ``poll_injections`` (streams, heartbeat, replies to requests and the
-    tlog unchanged; injected failures are acknowledged but never applied): the compiled loop refuses
-    sinks that poll injections until it polls between blocks, and this measures the streaming cost."""
+    tlog unchanged; injected failures are acknowledged but never applied), for a loop that refuses
+    sinks that poll injections (the compiled loop accepts them now): the streaming cost alone."""
 
     def __init__(self, inner) -> None:
         self.inner = inner
