@@ -256,17 +256,13 @@ def run(scenario, controller: str, *, seed: int | None = None, sinks: Sequence =
     if isinstance(poll_every_steps, bool) or not isinstance(poll_every_steps, (int, np.integer)) \
             or poll_every_steps < 1:
         raise ValueError(f"poll_every_steps must be an integer >= 1, got {poll_every_steps!r}")
-    from ..airframe.data import GANGED_TO_SURFACES, SURFACES
+    from ..airframe.data import SURFACES
     from ..controllers import CONTROLLERS
-    from ..controllers.allocation import AllocatorConfig
     from ..controllers.defaults import DEFAULT_FDI
     from ..flight import runner as R
-    from ..flight.faults import FaultInjector, sensor_faults, sensor_links
     from .plan_kernel import build_plan_fast
     from ..flight.metrics import flight_metrics
-    from ..flight.onboard import AirframeOnboard
-    from ..flight.plant import JSBSimIO
-    from ..flight.sensors import FAULT_CHANNELS, SensorModel
+    from ..flight.sensors import FAULT_CHANNELS
 
     wall0 = time.perf_counter()
     seed = scenario.seed if seed is None else int(seed)
@@ -293,27 +289,10 @@ def run(scenario, controller: str, *, seed: int | None = None, sinks: Sequence =
         kind = 0
     else:
         kind = 1 if controller == "ndi" else 2
-    # -- set-up: the reference runner's, line for line --
+    # -- set-up: the reference runner's own --
     try:
-        io = JSBSimIO.attach(fdm) if fdm is not None else JSBSimIO.create(dt)
-        model = AirframeOnboard(control_effectiveness=scenario.model_error.control_effectiveness,
-                                 aero_moments=scenario.model_error.aero_moments,
-                                 inertia=scenario.model_error.inertia)
-        data = model.data
-        u_min, u_max, rate = R._limits(scenario, data)
-        rate = rate if rate is not None else data.rate_limit_dps * R.D2R
-        ini = scenario.initial
-        io.set_limits(u_min, u_max, rate)
-        io.start(ini.airspeed_mps, ini.altitude_m, ini.heading_rad, ini.latitude_rad, ini.longitude_rad,
-                 ini.trim)
-        io.set_environment(scenario.environment.turbulence, scenario.environment.wind_ned_mps, seed)
-        rng = np.random.default_rng(seed)
-        sensors = SensorModel(dt, dict(scenario.sensors.noise), dict(scenario.sensors.bias),
-                              scenario.sensors.angular_accel, rng, faults=sensor_faults(scenario.faults, seed),
-                              links=sensor_links(scenario.faults, seed, dt, n_steps))
-        alloc = AllocatorConfig(SURFACES, GANGED_TO_SURFACES, u_min, u_max, np.ones(len(SURFACES)))
-        ctrl = R.build_controller(controller, model, alloc, dt, sensors, data, scenario.detector, rate)
-        injector = FaultInjector(scenario.faults, io, dt, n_steps, seed, data, rate)
+        io, model, data, u_min, u_max, rate, sensors, ctrl, injector = R.set_up_run(scenario, controller, seed,
+                                                                                    dt, n_steps, fdm)
     except (ValueError, RuntimeError) as e:
         return fail(str(e).splitlines()[0])
 
@@ -344,7 +323,7 @@ def run(scenario, controller: str, *, seed: int | None = None, sinks: Sequence =
 
     # -- compiled state (one workspace array W, see loop_kernel.WORK_PARTS) --
     sp, ss, n_draw = SK.pack_sensor_params(sensors)
-    noise = rng.standard_normal((n_steps + 1, n_draw)) if n_draw else np.zeros((n_steps + 1, 0))
+    noise = sensors.rng.standard_normal((n_steps + 1, n_draw)) if n_draw else np.zeros((n_steps + 1, 0))
     ip, ist, fi, fv = _pack_injector(injector, (u_min, u_max), dt)
     # fault data rows: actuator-fault values | sensor-fault values and draws | sensor links | command links
     n_t = injector.t.shape[0]

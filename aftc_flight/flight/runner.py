@@ -128,6 +128,36 @@ class _Loop:
     faults: FaultInjector
 
 
+def set_up_run(scenario, controller: str, seed: int, dt: float, n_steps: int, fdm=None):
+    """JSBSim, onboard model, limits, trim, environment, sensor model, controller and fault injector of
+    one run (shared by this runner and the compiled loop, :mod:`aftc_flight.fast.loop`, so the two
+    cannot set a run up differently). Raises ``ValueError``/``RuntimeError`` on bad input.
+
+    Returns ``(io, model, data, u_min, u_max, rate, sensors, ctrl, injector)``.
+    """
+    io = JSBSimIO.attach(fdm) if fdm is not None else JSBSimIO.create(dt)
+    model = AirframeOnboard(control_effectiveness=scenario.model_error.control_effectiveness,
+                             aero_moments=scenario.model_error.aero_moments,
+                             inertia=scenario.model_error.inertia)
+    data = model.data
+    u_min, u_max, rate = _limits(scenario, data)
+    rate = rate if rate is not None else data.rate_limit_dps * D2R
+    ini = scenario.initial
+    io.set_limits(u_min, u_max, rate)  # the adapter keeps them through its IC and trim
+    io.start(ini.airspeed_mps, ini.altitude_m, ini.heading_rad, ini.latitude_rad, ini.longitude_rad,
+             ini.trim)
+    # the run's seed also seeds JSBSim's gust generator (each seed flies its own gust history)
+    io.set_environment(scenario.environment.turbulence, scenario.environment.wind_ned_mps, seed)
+    rng = np.random.default_rng(seed)
+    sensors = SensorModel(dt, dict(scenario.sensors.noise), dict(scenario.sensors.bias),
+                          scenario.sensors.angular_accel, rng, faults=sensor_faults(scenario.faults, seed),
+                          links=sensor_links(scenario.faults, seed, dt, n_steps))
+    alloc = AllocatorConfig(SURFACES, GANGED_TO_SURFACES, u_min, u_max, np.ones(len(SURFACES)))
+    ctrl = build_controller(controller, model, alloc, dt, sensors, data, scenario.detector, rate)
+    injector = FaultInjector(scenario.faults, io, dt, n_steps, seed, data, rate)
+    return io, model, data, u_min, u_max, rate, sensors, ctrl, injector
+
+
 #: ``engine`` values of :func:`run`
 ENGINES = ("auto", "compiled", "python")
 
@@ -180,26 +210,8 @@ def run(scenario, controller: str, *, seed: int | None = None, sinks: Sequence =
     if refused:
         return fail(f"faults[{refused[0][0]}]: {refused[0][1]}")
     try:
-        io = JSBSimIO.attach(fdm) if fdm is not None else JSBSimIO.create(dt)
-        model = AirframeOnboard(control_effectiveness=scenario.model_error.control_effectiveness,
-                                 aero_moments=scenario.model_error.aero_moments,
-                                 inertia=scenario.model_error.inertia)
-        data = model.data
-        u_min, u_max, rate = _limits(scenario, data)
-        rate = rate if rate is not None else data.rate_limit_dps * D2R
-        ini = scenario.initial
-        io.set_limits(u_min, u_max, rate)  # the adapter keeps them through its IC and trim
-        io.start(ini.airspeed_mps, ini.altitude_m, ini.heading_rad, ini.latitude_rad, ini.longitude_rad,
-                 ini.trim)
-        # the run's seed also seeds JSBSim's gust generator (each seed flies its own gust history)
-        io.set_environment(scenario.environment.turbulence, scenario.environment.wind_ned_mps, seed)
-        rng = np.random.default_rng(seed)
-        sensors = SensorModel(dt, dict(scenario.sensors.noise), dict(scenario.sensors.bias),
-                              scenario.sensors.angular_accel, rng, faults=sensor_faults(scenario.faults, seed),
-                              links=sensor_links(scenario.faults, seed, dt, n_steps))
-        alloc = AllocatorConfig(SURFACES, GANGED_TO_SURFACES, u_min, u_max, np.ones(len(SURFACES)))
-        ctrl = build_controller(controller, model, alloc, dt, sensors, data, scenario.detector, rate)
-        injector = FaultInjector(scenario.faults, io, dt, n_steps, seed, data, rate)
+        io, model, data, u_min, u_max, rate, sensors, ctrl, injector = set_up_run(scenario, controller, seed,
+                                                                                  dt, n_steps, fdm)
     except (ValueError, RuntimeError) as e:
         return fail(str(e).splitlines()[0])
 
