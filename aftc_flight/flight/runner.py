@@ -162,13 +162,21 @@ def set_up_run(scenario, controller: str, seed: int, dt: float, n_steps: int, fd
 ENGINES = ("auto", "compiled", "python")
 
 
+def _python_controller(controller: str) -> bool:
+    """Whether the compiled loop flies ``controller``'s Python class between its compiled halves (the
+    controllers without a kernel: indi, adaptive-ftc) rather than a kernel (ndi, active-ftc)."""
+    from ..fast import loop as fast_loop
+    return controller not in fast_loop.COMPILED_CONTROLLERS
+
+
 def compiled_fallback_reason(scenario, controller: str, sinks: Sequence = ()) -> str | None:
-    """Why the compiled loop (:mod:`aftc_flight.fast.loop`) would not fly this run (None: it does)."""
+    """Why the compiled loop (:mod:`aftc_flight.fast.loop`) would not fly this run (None: it does).
+    Controllers without a kernel fly their Python class inside it (``RunMeta.extra["controller_engine"]``)."""
     try:
         from ..fast import loop as fast_loop
     except ImportError as exc:  # numba missing or broken: the reference flies
         return f"compiled loop unavailable ({exc})"
-    return fast_loop.covers(scenario, controller, sinks)
+    return fast_loop.covers(scenario, controller, sinks, python_controller=_python_controller(controller))
 
 
 def run(scenario, controller: str, *, seed: int | None = None, sinks: Sequence = (),
@@ -191,7 +199,7 @@ def run(scenario, controller: str, *, seed: int | None = None, sinks: Sequence =
         if fallback is None:
             from ..fast import loop as fast_loop
             return fast_loop.run(scenario, controller, seed=seed, sinks=sinks, should_stop=should_stop,
-                                 progress=progress, fdm=fdm)
+                                 progress=progress, fdm=fdm, python_controller=_python_controller(controller))
     wall0 = time.perf_counter()
     seed = scenario.seed if seed is None else int(seed)
     dt = float(scenario.dt_s)

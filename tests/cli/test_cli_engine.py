@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from aftc_flight import cli
@@ -43,14 +44,14 @@ def test_unknown_engine_is_bad_input(tmp_path, capsys):
 
 
 @pytest.mark.jsbsim
-def test_yf22_runner_engine_choice_and_fallback_reason():
+def test_yf22_runner_engine_choice_and_fallback_reason(monkeypatch):
     from aftc_flight.flight import runner
+    from aftc_flight.flight.sensors import SensorModel
     from aftc_flight.scenario import load_scenario
 
     sc = load_scenario(REPO / "scenarios" / "paper" / "aileron_triangle.yaml").model_copy(update={"duration_s": 0.5})
     assert runner.run(sc, "active-ftc").engine == "compiled"
     assert runner.run(sc, "active-ftc", engine="python").engine == "python"
-    # a controller without a compiled kernel flies the reference, and the run says why
 
     class Meta:
         def start(self, meta):
@@ -65,10 +66,19 @@ def test_yf22_runner_engine_choice_and_fallback_reason():
         def finish(self, res):
             pass
 
+    # a controller without a kernel flies its Python class inside the compiled loop, same numbers
     sink = Meta()
     res = runner.run(sc, "indi", sinks=[sink])
+    ref = runner.run(sc, "indi", engine="python")
+    assert res.engine == "compiled" and sink.meta.extra["controller_engine"] == "python"
+    assert all(np.array_equal(res.signals[k], ref.signals[k], equal_nan=True) for k in ref.signals)
+    # a replaced reference piece the compiled loop re-implements: the reference flies, and says why
+    original = SensorModel.measure
+    monkeypatch.setattr(SensorModel, "measure", lambda self, *a, **k: original(self, *a, **k))
+    sink = Meta()
+    res = runner.run(sc, "ndi", sinks=[sink])
     assert res.engine == "python" and res.status == "ok"
-    assert "indi" in sink.meta.extra["engine_fallback"]
+    assert "SensorModel" in sink.meta.extra["engine_fallback"]
     with pytest.raises(ValueError, match="engine must be one of"):
         runner.run(sc, "ndi", engine="fortran")
 
