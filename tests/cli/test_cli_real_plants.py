@@ -93,14 +93,19 @@ def test_validate_every_shipped_file_bases_included(capsys, monkeypatch):
 
 @pytest.mark.jsbsim
 def test_sigint_mid_flight_keeps_results(tmp_path):
-    """SIGINT during a real JSBSim compare: exit 130, results.json marked interrupted, CSV readable."""
+    """SIGINT during a real JSBSim compare: exit 130, results.json marked interrupted, CSV readable.
+
+    The 120 s fault-free flight on the Python reference engine (about 2 s of wall time per controller)
+    leaves the second controller in flight when the signal arrives; the compiled engine would finish
+    a controller in a fraction of a second and race the signal."""
     import os
     import signal
     import time
 
     out = tmp_path / "out"
     proc = subprocess.Popen([sys.executable, "-m", "aftc_flight.cli", "compare",
-                             "scenarios/paper/aileron_triangle.yaml", "--out", str(out), "--no-plots", "--quiet"],
+                             "scenarios/realistic/fault_free_120s.yaml", "--out", str(out), "--no-plots", "--quiet",
+                             "--engine", "python"],
                             cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     deadline = time.monotonic() + 60
     while time.monotonic() < deadline:
@@ -120,7 +125,7 @@ def test_sigint_mid_flight_keeps_results(tmp_path):
         ts = read_timeseries_csv(out / entry["timeseries"])
         assert len(ts["time_s"]) == entry["steps"] > 0
         if entry["status"] == "interrupted":
-            assert entry["status_time_s"] < 40.0
+            assert entry["status_time_s"] < 120.0
     assert set(doc["controllers"]) | set(doc["not_run"]) == {"ndi", "adaptive-ftc", "indi", "active-ftc"}
     assert not [p for p in os.listdir(out) if p.endswith(".tmp")]
 
