@@ -195,10 +195,12 @@ def test_ctrl_c_keeps_every_finished_run(make_scenario, tmp_path):
 
 
 def test_sigterm_stops_parallel_workers_and_keeps_their_runs(tmp_path):
-    """W = 2 on the real LFC runner: the workers see the stop request, finished runs stay in campaign.json."""
+    """W = 2 on the real LFC runner: the workers see the stop request, finished runs stay in campaign.json.
+    (Python engine: ~50 ms per run, so the 400 runs cannot all finish before the signal; compiled ones
+    take a few ms.)"""
     out = tmp_path / "o"
     proc = subprocess.Popen([sys.executable, "-m", "aftc_flight.cli", "campaign", str(LFC / "attack_step.yaml"),
-                             "--seeds", "400", "--workers", "2", "--out", str(out), "-q"],
+                             "--seeds", "400", "--workers", "2", "--out", str(out), "-q", "--engine", "python"],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     deadline = time.monotonic() + 30
     while time.monotonic() < deadline:
