@@ -186,19 +186,18 @@ def compiled_unsupported(cfg: LFCRunConfig, sinks: Sequence[Any] = ()) -> str | 
     return None
 
 
-def simulate(cfg: LFCRunConfig, controller: str, *, seed: int, sinks: Sequence[Any] = (),
-             should_stop: Callable[[], bool] = never_stop, progress: Callable[[float], None] | None = None,
-             fallback_reason: str | None = None) -> RunResult:
-    """The Python reference loop on an internal config (see :func:`run`).
+def _set_up(cfg: LFCRunConfig, seed: int):
+    """What both engines start from: the design's matrices and LQR gain (6.21-6.23), the exact
+    discretization, the observable channels' detector and anomaly observer (6.10-6.18), the
+    pre-drawn sensor noise (``default_rng(seed)``), the sensor faults and their pending onsets.
 
-    ``fallback_reason``: why the compiled engine was not used (recorded in ``RunMeta.extra``).
+    Returns ``(A, C, K, phi, gam, monitored, detector, ad, t_arr, n_steps, noise, sensor_faults,
+    onset_pending)``.
     """
-    wall0 = time.perf_counter()
     design = cfg.design
     A, B, C, D = design.matrices()
     K, _ = design.gains()
     phi, gam = discretize(A, np.hstack([B, D]), cfg.dt_s)
-    gam_u, gam_l = gam[:, :2], gam[:, 2:]
     monitored = identifiable_channels(A)
     detector = Detector(cfg.thresholds_pu[monitored], cfg.persistence_s, cfg.clear_fraction, cfg.dt_s,
                         names=[CHANNELS[i] for i in monitored])
@@ -209,6 +208,21 @@ def simulate(cfg: LFCRunConfig, controller: str, *, seed: int, sinks: Sequence[A
     noise = rng.standard_normal((n_steps, N)) * cfg.noise_sigma_pu if np.any(cfg.noise_sigma_pu) else None
     sensor_faults = [(ch, SensorFault(mode, shape, seed=fseed)) for ch, mode, shape, fseed in cfg.sensor_faults]
     onset_pending = {CHANNELS[ch]: float(sf.shape.onset_s) for ch, sf in reversed(sensor_faults)}
+    return A, C, K, phi, gam, monitored, detector, ad, t_arr, n_steps, noise, sensor_faults, onset_pending
+
+
+def simulate(cfg: LFCRunConfig, controller: str, *, seed: int, sinks: Sequence[Any] = (),
+             should_stop: Callable[[], bool] = never_stop, progress: Callable[[float], None] | None = None,
+             fallback_reason: str | None = None) -> RunResult:
+    """The Python reference loop on an internal config (see :func:`run`).
+
+    ``fallback_reason``: why the compiled engine was not used (recorded in ``RunMeta.extra``).
+    """
+    wall0 = time.perf_counter()
+    design = cfg.design
+    _, C, K, phi, gam, monitored, detector, ad, t_arr, n_steps, noise, sensor_faults, onset_pending = \
+        _set_up(cfg, seed)
+    gam_u, gam_l = gam[:, :2], gam[:, 2:]
     # additive modes (y + s(t), core apply_sensor_mode) are a function of time only: their shape is
     # sampled once (vectorised ``values``); the other modes go through SensorFault every step, in order
     fault_path = [(ch, sf.shape.values(t_arr).tolist() if sf.mode in PRECOMPUTED_MODES else None, sf)
@@ -310,19 +324,8 @@ def simulate_compiled(cfg: LFCRunConfig, controller: str, *, seed: int, sinks: S
 
     wall0 = time.perf_counter()
     design = cfg.design
-    A, B, C, D = design.matrices()
-    K, _ = design.gains()
-    phi, gam = discretize(A, np.hstack([B, D]), cfg.dt_s)
-    monitored = identifiable_channels(A)
-    detector = Detector(cfg.thresholds_pu[monitored], cfg.persistence_s, cfg.clear_fraction, cfg.dt_s,
-                        names=[CHANNELS[i] for i in monitored])
-    ad = AnomalyDetector(design, cfg.dt_s, cfg.nnas, detector)
-    rng = np.random.default_rng(seed)
-    t_arr = cfg.t_s
-    n_steps = t_arr.size
-    noise = rng.standard_normal((n_steps, N)) * cfg.noise_sigma_pu if np.any(cfg.noise_sigma_pu) else None
-    sensor_faults = [(ch, SensorFault(mode, shape, seed=fseed)) for ch, mode, shape, fseed in cfg.sensor_faults]
-    onset_pending = {CHANNELS[ch]: float(sf.shape.onset_s) for ch, sf in reversed(sensor_faults)}
+    _, C, K, phi, gam, monitored, detector, ad, t_arr, n_steps, noise, sensor_faults, onset_pending = \
+        _set_up(cfg, seed)
     f_ch = np.array([ch for ch, _ in sensor_faults], dtype=np.int64)
     f_vals = (np.array([np.asarray(sf.shape.values(t_arr), dtype=float) for _, sf in sensor_faults])
               if sensor_faults else np.zeros((0, n_steps)))
