@@ -11,7 +11,7 @@ INDIController                             incremental NDI inner loop (Sieberlin
 Allocator, AllocatorConfig                 ganged (seed 3x3) allocation; after a declared failure, per-surface
                                            bounded axis-prioritised WLS with the failed surface as an offset
 redistributed_pinv, weighted_pinv,         the allocation maths (pure functions)
-priority_wls
+priority_wls, reganged_redistribute
 laws                                       module of pure NDI law functions (4.23)–(4.27), g_out, f_out
 filters                                    lowpass2_coeffs, lag_coeffs, IIR, Delay, SyncFilter,
                                            ActuatorModel (4.30, with JSBSim's rate limit and order)
@@ -28,7 +28,8 @@ All share the outer loop (4.26)–(4.27) with feed-forward and the PI term, and 
 
 from .active_ftc import ActiveFTCController
 from .adaptive import AdaptiveFTCController
-from .allocation import Allocator, AllocatorConfig, priority_wls, redistributed_pinv, weighted_pinv
+from .allocation import (Allocator, AllocatorConfig, priority_wls, reganged_redistribute, redistributed_pinv,
+                         weighted_pinv)
 from .defaults import DEFAULT_ADAPTIVE, DEFAULT_FDI, DEFAULT_GAINS, AdaptiveGains, FDISettings, FlightGains
 from .indi import INDIController
 from .interface import ControlOutput, Controller, FlightCommand, Measured, OnboardModel
@@ -45,5 +46,5 @@ __all__ = [
     "ActiveFTCController", "AdaptiveFTCController", "Allocator", "AllocatorConfig", "CONTROLLERS",
     "ControlOutput", "Controller", "DEFAULT_ADAPTIVE", "DEFAULT_FDI", "DEFAULT_GAINS", "AdaptiveGains",
     "FDISettings", "FlightCommand", "FlightGains", "INDIController", "Measured", "NDIController",
-    "OnboardModel", "priority_wls", "redistributed_pinv", "weighted_pinv",
+    "OnboardModel", "priority_wls", "reganged_redistribute", "redistributed_pinv", "weighted_pinv",
 ]

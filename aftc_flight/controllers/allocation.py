@@ -11,8 +11,11 @@ Two effector sets are used (see :class:`Allocator`):
   With three channels the weighted pseudo-inverse is exactly :math:`g_{in}^{-1}`;
 * **surfaces** (after a surface has been declared failed): the remaining individual surfaces, with
   the failed one held at its known (measured or stuck) position as an offset,
-  :math:`B_{h} u_{h} \approx \nu - B_f u_f`, solved by the axis-prioritised bounded least squares of
-  :func:`priority_wls`.
+  :math:`B_{h} u_{h} \approx \nu - B_f u_f`. While every channel keeps a surface, the seed's ganged
+  inversion on the surfaces left (``Allocator._reganged``), clipped and redistributed over the
+  channels when one saturates (:func:`reganged_redistribute`: a rudder hardover at the stop leaves
+  the other rudder at its opposite stop); when a channel has none left, the axis-prioritised
+  bounded least squares of :func:`priority_wls`.
 
 The solver is the redistributed weighted pseudo-inverse (Virnig & Bodden 1994; Bordignon 1996):
 solve the unconstrained weighted minimum-norm problem, clip the surfaces that exceed a limit, freeze
@@ -23,6 +26,7 @@ nothing saturates, and never leaves a limit violated.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -154,6 +158,79 @@ def priority_wls(b: np.ndarray, nu: np.ndarray, u_min: np.ndarray, u_max: np.nda
         u = np.clip(cand, u_min, u_max)
         free = free & ~over
     return u
+
+
+def reganged_redistribute(g, rhs, v_tot, off, t, healthy, u_min, u_max, w_axis):
+    r"""Clip-and-redistribute of the re-ganged inversion when a channel saturates (``Allocator._reganged``).
+
+    The re-ganged solve :math:`v = (BT')^{-1}(\nu - B u_f)` asked a healthy surface for more than its
+    travel (a rudder hardover at the stop: the rudder left must go to its own stop to cancel it, and
+    the yaw demand on top cannot be met). As the redistributed pseudo-inverse of the module docstring,
+    on the three channels: each channel is bounded by its healthy surfaces' limits
+    (:math:`\ell_i \le T'_{ij}(v_j + \mathrm{off}_j) \le h_i`), the channels over a bound are clipped
+    and frozen, and the free ones take the moment the clipping removed, by the axis-weighted least
+    squares :math:`\min \|W_\nu(g'_{free}\,\Delta v - \rho)\|` (``axis_weights``: roll and pitch
+    before yaw), :math:`\rho = \nu - Bu_f - g'(v_{tot} - \mathrm{off})`, until none is over a bound.
+    Unlike :func:`priority_wls` (kept for a channel with no surface left) nothing pulls the deflections
+    towards zero, so the surface left is driven to its stop against the failed one.
+
+    On plain floats (the compiled kernel repeats the same operations). ``v_tot`` is the unconstrained
+    :math:`v + \mathrm{off}`. Returns the channel deflections :math:`v + \mathrm{off}` (list of 3), or
+    None when a healthy surface is ganged to two channels (then the bounds are not per channel).
+    """
+    lo = [-math.inf] * 3
+    hi = [math.inf] * 3
+    for i, row in enumerate(t):
+        if not healthy[i]:
+            continue
+        nz = [j for j in range(3) if row[j] != 0.0]
+        if len(nz) > 1:
+            return None
+        if not nz:
+            continue
+        j = nz[0]
+        a, bnd_lo, bnd_hi = row[j], u_min[i] / row[j], u_max[i] / row[j]
+        if a < 0.0:
+            bnd_lo, bnd_hi = bnd_hi, bnd_lo
+        lo[j] = max(lo[j], bnd_lo)
+        hi[j] = min(hi[j], bnd_hi)
+    v = list(v_tot)
+    free = [True, True, True]
+    w2 = [w * w for w in w_axis]
+    for _ in range(3):
+        changed = False
+        for j in range(3):
+            if free[j] and (v[j] > hi[j] + 1e-12 or v[j] < lo[j] - 1e-12):
+                v[j] = hi[j] if v[j] > hi[j] else lo[j]
+                free[j] = False
+                changed = True
+        if not changed:
+            break
+        fj = [j for j in range(3) if free[j]]
+        if not fj:
+            break
+        res = [rhs[k] - sum(g[k][j] * (v[j] - off[j]) for j in range(3)) for k in range(3)]
+        if len(fj) == 1:
+            j = fj[0]
+            a = sum(w2[k] * g[k][j] * g[k][j] for k in range(3))
+            if a == 0.0:
+                break
+            v[j] += sum(w2[k] * g[k][j] * res[k] for k in range(3)) / a
+        else:
+            j, l = fj
+            a00 = sum(w2[k] * g[k][j] * g[k][j] for k in range(3))
+            a01 = sum(w2[k] * g[k][j] * g[k][l] for k in range(3))
+            a11 = sum(w2[k] * g[k][l] * g[k][l] for k in range(3))
+            y0 = sum(w2[k] * g[k][j] * res[k] for k in range(3))
+            y1 = sum(w2[k] * g[k][l] * res[k] for k in range(3))
+            det = a00 * a11 - a01 * a01
+            if det == 0.0:
+                break
+            v[j] += (a11 * y0 - a01 * y1) / det
+            v[l] += (a00 * y1 - a01 * y0) / det
+    for j in range(3):  # a channel freed last may still sit over a bound: clip it
+        v[j] = min(max(v[j], lo[j]), hi[j])
+    return v
 
 
 @dataclass(frozen=True)
@@ -295,8 +372,9 @@ class Allocator:
         :math:`B u_f`); each channel's remaining surfaces take its whole deflection (ganging column
         rescaled so that the channel deflection keeps its meaning: one rudder left moves
         :math:`2\delta_r`), and :math:`v = (B T')^{-1}(\nu - B_f u_f)`. Exact (unlike the regularised
-        :func:`priority_wls`) while no surface saturates; returns None (→ :func:`priority_wls`) when a
-        channel has no surface left or the result would exceed a limit.
+        :func:`priority_wls`) while no surface saturates; when a surface would exceed a limit, its channel
+        is clipped and the others take the rest (:func:`reganged_redistribute`). Returns None (→
+        :func:`priority_wls`) when a channel has no surface left or the system is singular.
         """
         cfg = self.config
         t = self._t.copy()
@@ -317,7 +395,13 @@ class Allocator:
         healthy = np.ones(len(cfg.surfaces), dtype=bool)
         healthy[list(self._failed)] = False
         if np.any(u[healthy] > cfg.u_max_rad[healthy] + 1e-12) or np.any(u[healthy] < cfg.u_min_rad[healthy] - 1e-12):
-            return None
+            vt = reganged_redistribute((b @ t).tolist(), (nu - b @ uf).tolist(), (v + off).tolist(), off.tolist(),
+                                       t.tolist(), healthy.tolist(), cfg.u_min_rad.tolist(),
+                                       cfg.u_max_rad.tolist(), np.asarray(cfg.axis_weights, dtype=float).tolist())
+            if vt is None:
+                return None
+            u = t @ np.array(vt) + uf
+            return u, np.array(vt)
         return u, v + off
 
     def allocate(self, b: np.ndarray, nu: np.ndarray, surf_pos_rad: np.ndarray | None = None,

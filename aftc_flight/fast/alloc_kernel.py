@@ -32,10 +32,10 @@ State ``SA`` (flat float64, ``N_SALLOC``), what ``Allocator.declare_failed`` / `
 ``SA_FPOS``      12     that position (rad, 6)
 ``SA_HOLD``      18     1.0 if its command is frozen (6)
 ``SA_HCMD``      24     the frozen command (rad, 6)
-``SA_WORK``      30     scratch of :func:`reganged` (``N_SAWORK`` = 45; not state, overwritten)
+``SA_WORK``      30     scratch of :func:`reganged` (``N_SAWORK`` = 69; not state, overwritten)
 ===============  =====  =====================================================================
 
-``N_SALLOC`` = 75.
+``N_SALLOC`` = 99.
 
 Hot path without reference counting: the functions used on every step (``ganged_virtual``,
 ``to_surfaces``, ``allocate`` while nothing is declared failed or while the re-ganged inversion
@@ -74,7 +74,10 @@ SA_HOLD = 18
 SA_HCMD = 24
 SA_WORK = 30      # scratch of reganged (not state)
 _RW_T, _RW_UF, _RW_BT, _RW_RHS, _RW_V, _RW_U = 0, 18, 24, 33, 36, 39
-N_SAWORK = _RW_U + N_SURF
+# reganged_redistribute: copies of B T' and of the right-hand side (the solve overwrites them),
+# channel bounds, free flags, residual
+_RW_G, _RW_R, _RW_LO, _RW_HI, _RW_FREE, _RW_RES = 45, 54, 57, 60, 63, 66
+N_SAWORK = _RW_RES + 3
 N_SALLOC = SA_WORK + N_SAWORK
 
 _LIM_TOL = 1e-12   # tolerance on a limit violation, as in allocation.py
@@ -686,14 +689,97 @@ def _solve3(m, r, x):
 
 
 @numba.njit(cache=True, _nrt=False)
+def reganged_redistribute(pa, sa, g, rhs, v, off, t, lo, hi, free, res):
+    r"""Clip-and-redistribute of the re-ganged inversion (``allocation.reganged_redistribute``, the same
+    operations in the same order). ``v`` holds the unconstrained :math:`v + \mathrm{off}` on entry and the
+    redistributed channel deflections on return; ``g`` = :math:`BT'`, ``rhs`` = :math:`\nu - Bu_f`.
+    Returns False when a healthy surface is ganged to two channels."""
+    for j in range(3):
+        lo[j] = -np.inf
+        hi[j] = np.inf
+        free[j] = 1.0
+    for i in range(N_SURF):
+        if sa[SA_FAILED + i] != 0.0:
+            continue
+        nnz = 0
+        jj = 0
+        for j in range(3):
+            if t[i, j] != 0.0:
+                nnz += 1
+                jj = j
+        if nnz > 1:
+            return False
+        if nnz == 0:
+            continue
+        a = t[i, jj]
+        bl = pa[PA_LO + i] / a
+        bh = pa[PA_HI + i] / a
+        if a < 0.0:
+            tmp = bl
+            bl = bh
+            bh = tmp
+        lo[jj] = max(lo[jj], bl)
+        hi[jj] = min(hi[jj], bh)
+    w0 = pa[PA_AXW] * pa[PA_AXW]
+    w1 = pa[PA_AXW + 1] * pa[PA_AXW + 1]
+    w2 = pa[PA_AXW + 2] * pa[PA_AXW + 2]
+    for _ in range(3):
+        changed = False
+        for j in range(3):
+            if free[j] != 0.0 and (v[j] > hi[j] + _LIM_TOL or v[j] < lo[j] - _LIM_TOL):
+                v[j] = hi[j] if v[j] > hi[j] else lo[j]
+                free[j] = 0.0
+                changed = True
+        if not changed:
+            break
+        nf = 0
+        fa = -1
+        fb = -1
+        for j in range(3):
+            if free[j] != 0.0:
+                if nf == 0:
+                    fa = j
+                else:
+                    fb = j
+                nf += 1
+        if nf == 0:
+            break
+        for k in range(3):
+            acc = 0.0
+            for j in range(3):
+                acc += g[k, j] * (v[j] - off[j])
+            res[k] = rhs[k] - acc
+        if nf == 1:
+            a = 0.0 + w0 * g[0, fa] * g[0, fa] + w1 * g[1, fa] * g[1, fa] + w2 * g[2, fa] * g[2, fa]
+            if a == 0.0:
+                break
+            y = 0.0 + w0 * g[0, fa] * res[0] + w1 * g[1, fa] * res[1] + w2 * g[2, fa] * res[2]
+            v[fa] += y / a
+        else:
+            a00 = 0.0 + w0 * g[0, fa] * g[0, fa] + w1 * g[1, fa] * g[1, fa] + w2 * g[2, fa] * g[2, fa]
+            a01 = 0.0 + w0 * g[0, fa] * g[0, fb] + w1 * g[1, fa] * g[1, fb] + w2 * g[2, fa] * g[2, fb]
+            a11 = 0.0 + w0 * g[0, fb] * g[0, fb] + w1 * g[1, fb] * g[1, fb] + w2 * g[2, fb] * g[2, fb]
+            y0 = 0.0 + w0 * g[0, fa] * res[0] + w1 * g[1, fa] * res[1] + w2 * g[2, fa] * res[2]
+            y1 = 0.0 + w0 * g[0, fb] * res[0] + w1 * g[1, fb] * res[1] + w2 * g[2, fb] * res[2]
+            det = a00 * a11 - a01 * a01
+            if det == 0.0:
+                break
+            v[fa] += (a11 * y0 - a01 * y1) / det
+            v[fb] += (a00 * y1 - a01 * y0) / det
+    for j in range(3):
+        v[j] = min(max(v[j], lo[j]), hi[j])
+    return True
+
+
+@numba.njit(cache=True, _nrt=False)
 def reganged(pa, sa, b, nu, surf_pos_rad, off, u_out, ch_out):
     r"""The seed's ganged inversion (4.23) on the surfaces left (``Allocator._reganged``).
 
     Failed surfaces are held at their known positions :math:`u_f`; each channel's remaining
     surfaces take the whole channel deflection (ganging column rescaled), and
-    :math:`v = (B T')^{-1}(\nu - B u_f)`, :math:`u = T'(v + \mathrm{off}) + u_f`. Returns False (→
-    :func:`priority_wls`) when a channel has no surface left, the system is singular or a healthy
-    surface would exceed a limit. Temporaries live in ``sa[SA_WORK:]`` (nothing allocated).
+    :math:`v = (B T')^{-1}(\nu - B u_f)`, :math:`u = T'(v + \mathrm{off}) + u_f`; a healthy surface
+    over a limit: :func:`reganged_redistribute`. Returns False (→ :func:`priority_wls`) when a channel
+    has no surface left or the system is singular. Temporaries live in ``sa[SA_WORK:]`` (nothing allocated).
     """
     w = sa[SA_WORK:SA_WORK + N_SAWORK]
     t = w[_RW_T:_RW_T + 3 * N_SURF].reshape((N_SURF, 3))
@@ -734,6 +820,12 @@ def reganged(pa, sa, b, nu, surf_pos_rad, off, u_out, ch_out):
         for k in range(N_SURF):
             acc += b[i, k] * uf[k]
         rhs[i] = nu[i] - acc
+    g = w[_RW_G:_RW_G + 9].reshape((3, 3))
+    r0 = w[_RW_R:_RW_R + 3]
+    for i in range(3):
+        r0[i] = rhs[i]
+        for j in range(3):
+            g[i, j] = bt[i, j]
     if not _solve3(bt, rhs, v):
         return False
     v0 = v[0] + off[0]
@@ -741,11 +833,24 @@ def reganged(pa, sa, b, nu, surf_pos_rad, off, u_out, ch_out):
     v2 = v[2] + off[2]
     for i in range(N_SURF):
         u[i] = (t[i, 0] * v0 + t[i, 1] * v1 + t[i, 2] * v2) + uf[i]
+    over = False
     for i in range(N_SURF):
         if sa[SA_FAILED + i] == 0.0:
             # as np.any(u > hi + tol) or np.any(u < lo - tol): a NaN does not count as a violation
             if u[i] > pa[PA_HI + i] + _LIM_TOL or u[i] < pa[PA_LO + i] - _LIM_TOL:
-                return False
+                over = True
+    if over:
+        v[0] = v0
+        v[1] = v1
+        v[2] = v2
+        if not reganged_redistribute(pa, sa, g, r0, v, off, t, w[_RW_LO:_RW_LO + 3], w[_RW_HI:_RW_HI + 3],
+                                     w[_RW_FREE:_RW_FREE + 3], w[_RW_RES:_RW_RES + 3]):
+            return False
+        v0 = v[0]
+        v1 = v[1]
+        v2 = v[2]
+        for i in range(N_SURF):
+            u[i] = (t[i, 0] * v0 + t[i, 1] * v1 + t[i, 2] * v2) + uf[i]
     for i in range(N_SURF):
         u_out[i] = u[i]
     ch_out[0] = v0

@@ -281,7 +281,7 @@ def test_allocate_reconfigured(model, failed):
     assert K.reconfigured(sa)
     u = np.empty(6)
     ch = np.empty(3)
-    at_limit = 0
+    at_limit = redistributed = 0
     for k in range(N):
         b, m = rand_b(rng, model)
         nu = rng.normal(0.0, 40.0 if k % 2 else 4.0, 3)
@@ -291,7 +291,13 @@ def test_allocate_reconfigured(model, failed):
         assert close(u, u_ref, atol=1e-11), (k, u, u_ref)
         assert close(ch, ch_ref, atol=1e-11), k
         at_limit += int(np.any(np.isclose(np.abs(u_ref), alloc.config.u_max_rad)))
+        regang = alloc._reganged(b, nu, m.surf_pos_rad, off)
+        healthy = np.array([j not in alloc._failed for j in range(6)])
+        redistributed += int(regang is not None and bool(np.any(np.isclose(
+            np.abs(regang[0][healthy]), alloc.config.u_max_rad[healthy]))))
     assert at_limit > 20  # saturated allocations were exercised
+    if failed in ("rudder_left", "aileron_right_at"):  # the re-ganged clip-and-redistribute too
+        assert redistributed > 10, redistributed
 
 
 def test_allocate_ganged_with_offset(model):

@@ -93,6 +93,36 @@ def test_failed_surface_held_and_others_take_over():
         alloc.declare_failed("nope")
 
 
+def test_rudder_at_its_stop_drives_the_other_to_the_opposite_stop():
+    """Re-ganged allocation past a limit (left rudder hardover at +30°): the right rudder goes to its
+    -30° stop (cancelling the hardover's yaw and roll), ailerons and stabilators keep roll and pitch
+    exactly, and only the yaw the surfaces cannot give is lost. Before the redistribution the
+    regularised fallback left the right rudder near -4° and the aircraft yawing away (β 10.8°)."""
+    # B of the YF-22 onboard model at the 41 m/s trim (rad/s² per rad), surfaces as in the aircraft
+    b = np.array([[67.69, -67.69, 26.86, -26.86, 22.3, 22.3],
+                  [0.0, 0.0, -59.24, -59.24, 0.0, 0.0],
+                  [4.17, -4.17, 0.0, 0.0, -16.2, -16.2]])
+    t = np.array([[-1, 0, 0], [1, 0, 0], [0, 1, 0], [0, 1, 0], [0, 0, 1], [0, 0, 1]], float)
+    lim = np.array([25, 25, 25, 25, 30, 30]) * DEG
+    alloc = Allocator(AllocatorConfig(("al", "ar", "sl", "sr", "rl", "rr"), t, -lim, lim, np.ones(6)))
+    alloc.declare_failed("rl", 30 * DEG)
+    nu = np.array([1.0, -2.0, 3.0])  # a yaw demand on top of cancelling the hardover
+    u, ch = alloc.allocate(b, nu)
+    assert u[4] == pytest.approx(30 * DEG)
+    assert u[5] == pytest.approx(-30 * DEG, abs=1e-12)  # the other rudder at its opposite stop
+    assert np.all(np.abs(u) <= lim + 1e-12)
+    ach = b @ u
+    # roll and pitch met to a few percent (the least squares weighs yaw 0.1: the ailerons give a
+    # little of the missing yaw at a small roll cost)
+    np.testing.assert_allclose(ach[:2], nu[:2], atol=0.05)
+    assert abs(ach[2] - nu[2]) > 2.0  # the yaw demand is not attainable with both rudders at a stop
+    assert ch[2] == pytest.approx(-15 * DEG)  # channel units: the one rudder left moves 2 δr
+    # an attainable demand is met exactly, without touching a limit (the unconstrained solve)
+    u2, _ = alloc.allocate(b, np.array([1.0, -2.0, -7.0]))
+    np.testing.assert_allclose(b @ u2, [1.0, -2.0, -7.0], atol=1e-9)
+    assert abs(u2[5]) < 30 * DEG
+
+
 def test_lowpass_and_lag_dc_gain_and_steady_reset():
     for b, a in (lowpass2_coeffs(40.0, 0.7, 1 / 120), lag_coeffs(0.0424, 1 / 120)):
         assert b.sum() / a.sum() == pytest.approx(1.0)

@@ -15,7 +15,10 @@
   more than halves active FTC's μ RMSE against the seed's switch-off (full 40 s run: 0.57 vs 1.31°;
   from the declaration on, in the 30 s window of the test: 0.54 vs 1.47°).
 
-About 3 s on this machine with the compiled loop (twelve runs of 20-30 s of flight).
+* Left-rudder hardover to the +30° stop: declared, the other rudder driven to its opposite stop, β
+  RMSE a fraction of NDI's.
+
+About 4 s on this machine with the compiled loop (fourteen runs of 20-30 s of flight).
 """
 
 from pathlib import Path
@@ -69,6 +72,25 @@ def test_hardover_fault_attributable_deviation_is_at_most_half_of_ndi():
     assert a_plain >= a_floor - 0.05  # the fault adds to the floor, it cannot remove turbulence
     assert ftc.metrics["detection"]["rudder"]["delay_s"] <= 0.5
     assert any(e.kind == "failure_declared" and e.text.startswith("rudder_left") for e in ftc.events)
+
+
+@pytest.mark.jsbsim
+def test_hardover_to_the_stop_is_reallocated_and_more_than_halves_ndi():
+    """Left rudder to its +30° stop: NDI yaws away (β ≈ 12° RMSE over 40 s); the active FTC declares the
+    rudder, drives the other one to its opposite stop (re-ganged allocation clipped and redistributed)
+    and keeps β near the turbulence floor (40 s: 1.10° vs NDI 11.95°, INDI 1.10°)."""
+    sc = _short("rudder_hardover_stop", 24.0)
+    ftc, ndi = runner.run(sc, "active-ftc"), runner.run(sc, "ndi")
+    assert ftc.status == "ok", ftc.message
+    a, n = ftc.metrics["tracking_rmse"]["beta_deg"], ndi.metrics["tracking_rmse"]["beta_deg"]
+    assert a <= 0.25 * n, (a, n)
+    assert a < 1.5, a
+    assert ftc.metrics["detection"]["rudder"]["delay_s"] <= 0.5
+    assert any(e.kind == "failure_declared" and e.text.startswith("rudder_left") for e in ftc.events)
+    t = np.asarray(ftc.time_s)
+    late = t > 14.0
+    # the right rudder sits at (or within a degree of) its -30° stop once reallocated
+    assert np.median(ftc.signals["surf_pos_rudder_right_deg"][late]) < -29.0
 
 
 @pytest.mark.jsbsim
