@@ -80,6 +80,20 @@ Per step, for the seed's three channels c ∈ {aileron, elevator, rudder} (δa, 
    :math:`g_{in}^{-1} B (\tilde u_m - u_m)` (unfiltered), so it still shows the whole fault; the
    compensation uses M alone. With the setting off the controller is the previous one exactly (u_m in
    the residual, the declared channel's compensation off).
+9. **Command of a declared surface, and re-admission** (departure from the seed, whose declaration
+   is permanent; ``FDISettings.readmit_s``, ``readmit_rad``, ``readmit_max``). A declared surface is
+   commanded to its trim deflection, not frozen at the last command it was sent (that command is
+   whatever the loop asked at the declaration: 10° of aileron in the command-dropout case, which the
+   remaining surfaces then had to fight for the rest of the flight). It stays accounted at its
+   measured position (step 8). Its position residual :math:`e_j` (step 6, against the actuator model
+   driven by that trim command) keeps being computed; when :math:`|e_j|` has stayed under
+   ``readmit_rad`` (0.5°, half the alarm threshold) for ``readmit_s`` (2 s) the surface is taken back
+   into the allocation (Event ``reconfiguration``, "re-admitted"), its channel no longer declared
+   unless another of its surfaces is. A stuck, hardover or floating surface sits away from its trim
+   command and is never re-admitted; a surface stuck within 0.5° of trim could be, and would be
+   declared again when it next fails to follow (one 0.5 s failure window later): ``readmit_max`` = 2
+   re-admissions per surface and flight, after which the declaration latches. ``readmit_s = 0``
+   restores the permanent declaration with the last command frozen.
 """
 
 from __future__ import annotations
@@ -179,6 +193,10 @@ class ActiveFTCController(NDIController):
         self._surf_alarm = [False] * n
         self._surf_failed = [False] * n
         self._u_sent = np.asarray(u0, dtype=float).copy()
+        self._u_hold = np.asarray(u0, dtype=float).copy()  # command of a declared surface: its trim
+        self._in_band = [0] * n  # frames a declared surface's position residual stayed under readmit_rad
+        self._readmits = [0] * n  # re-admissions so far (step 9)
+        self._readmit_frames = int(round(self.fdi.readmit_s / self.dt_s))
         # multiplicative (gain) form of the fault estimate, step 7
         self._t_pinv = np.linalg.pinv(self.allocator.ganging)
         self._sxy = [0.0] * 3
@@ -357,7 +375,32 @@ class ActiveFTCController(NDIController):
                 if cnt[j] >= self._fail_frames and not self._surf_failed[j]:
                     self._declare_surface(t_s, j, self._surf_ch[j], m, "position feedback: it neither "
                                           "follows the command nor the compensation")
+            if self._readmit_frames > 0:
+                band, nb = self.fdi.readmit_rad, self._in_band
+                for j in range(len(ec)):
+                    if self._surf_failed[j] and self._readmits[j] < self.fdi.readmit_max:
+                        nb[j] = nb[j] + 1 if abs(ec[j]) < band else 0
+                        if nb[j] >= self._readmit_frames:
+                            self._readmit_surface(t_s, j)
         return out
+
+    def _readmit_surface(self, t_s: float, j: int) -> None:
+        """Step 9: a declared surface that has followed its (trim) command for ``readmit_s`` goes back
+        into the allocation; its channel is no longer declared unless another of its surfaces is."""
+        surf = self.allocator.config.surfaces[j]
+        self.allocator.readmit(surf)
+        self._surf_failed[j] = False
+        self._in_band[j] = 0
+        self._pos_count[j] = 0
+        self._readmits[j] += 1
+        i = self._surf_ch[j]
+        if i >= 0 and not any(f and self._surf_ch[k] == i for k, f in enumerate(self._surf_failed)):
+            self._failed_ch[i] = False
+        c = self.channels[i] if i >= 0 else surf
+        self.events.append(Event(t_s, "reconfiguration",
+                                 f"{surf} re-admitted to the allocation: it has followed its command for "
+                                 f"{self.fdi.readmit_s:.1f} s (re-admission {self._readmits[j]} of "
+                                 f"{self.fdi.readmit_max})", c, "info"))
 
     def _gain_monitor(self, t_s: float, est, alarms: list) -> list:
         r"""Step 7: the NNAS estimate in multiplicative form (loss of effectiveness as a gain).
@@ -411,9 +454,12 @@ class ActiveFTCController(NDIController):
             self._failed_ch[i] = True
             if not self.fdi.compensate_after_declaration:
                 self._comp_off[i] = True
-        # accounted at its measured position, its command frozen at the last one sent (a declared
-        # surface that still responds must not be chased to its measured position)
-        self.allocator.declare_failed(surf, None, command_rad=float(self._u_sent[j]))
+        # accounted at its measured position, commanded to its trim (step 9; with readmit_s = 0 its
+        # last command is frozen): a declared surface that still responds must not be chased to its
+        # measured position, nor left at whatever transient command it last received
+        hold = self._u_hold[j] if self._readmit_frames > 0 else self._u_sent[j]
+        self.allocator.declare_failed(surf, None, command_rad=float(hold))
+        self._in_band[j] = 0
         self.events.append(Event(t_s, "failure_declared",
                                  f"{surf} declared failed at {m.surf_pos_rad[j] * RAD2DEG:.1f} deg "
                                  f"(channel {c}: {why})", c, "error"))

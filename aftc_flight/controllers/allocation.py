@@ -318,6 +318,12 @@ class Allocator:
         if command_rad is not None:
             self._hold_cmd[i] = float(command_rad)
 
+    def readmit(self, surface: str) -> None:
+        """Take a declared surface back into the allocation (the inverse of :meth:`declare_failed`)."""
+        i = self.config.surfaces.index(surface)
+        self._failed.pop(i, None)
+        self._hold_cmd.pop(i, None)
+
     def _frozen(self, u: np.ndarray) -> np.ndarray:
         for i, c in self._hold_cmd.items():
             u[i] = c

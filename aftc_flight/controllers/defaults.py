@@ -167,6 +167,19 @@ class FDISettings:
     stuck aileron μ 0.610° (seeds 1–4 0.59–0.69°) and hardover β 0.788° (seeds 1–4 0.69–0.87°), worse
     than without the reset (0.571°, 0.50–0.56°; 0.778°, 0.69–0.85°): the fresh network's start-up
     (θ0 = (2, 2, 2)) costs more than the 0.2 s transit it replaces.
+
+    Re-admission (``readmit_s`` = 2 s, ``readmit_rad`` = 0.5°, ``readmit_max`` = 2; step 9 of
+    :mod:`aftc_flight.controllers.active_ftc`): a declared surface, commanded to its trim, goes back
+    into the allocation once its filtered position residual has stayed under 0.5° for 2 s. Chosen
+    once: 0.5° is half the position alarm threshold (a surface at its command to servo accuracy),
+    2 s is four failure windows (0.5 s), long enough that a surface following one constant command is
+    not a coincidence of a moving fault. Measured (seed 7): the 90 % aileron command dropout
+    (10–30 s) declares both ailerons at 27.4 s and re-admits them at 30.0 s; the flight that crashed
+    at 36.9 s with the permanent declaration (and its frozen 10° command) is completed, μ RMSE 8.36°
+    over 40 s (NDI 1.73°, INDI 1.21°: the active FTC still loses during the dropout itself, its NNAS
+    compensating a fault of the link), 0.71° from 32 s (NDI 1.89°). No other realistic or paper case
+    changes (no surface is re-admitted there; stuck 5°, hardover 10°/30°, floating surfaces stay
+    away from their trim command).
     """
 
     channels: tuple[str, ...] = ("aileron", "elevator", "rudder")
@@ -199,6 +212,13 @@ class FDISettings:
     # after a surface is declared failed: its measured position in the residual (4.20) and the channel's
     # compensation (4.29) kept on (step 8 of aftc_flight.controllers.active_ftc); False = seed's switch-off
     compensate_after_declaration: bool = True
+    # re-admission of a declared surface (step 9 of aftc_flight.controllers.active_ftc): commanded to its
+    # trim, it is taken back into the allocation once its filtered position residual has stayed under
+    # readmit_rad for readmit_s; at most readmit_max times per surface and flight (then the declaration
+    # latches). readmit_s = 0: a declaration is permanent (and the last command is frozen, as before)
+    readmit_s: float = 2.0
+    readmit_rad: float = 0.5 * DEG
+    readmit_max: int = 2
 
 
 DEFAULT_GAINS = FlightGains()

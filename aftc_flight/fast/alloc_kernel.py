@@ -632,6 +632,17 @@ def declare_failed(sa, j, has_position, position_rad, has_command, command_rad):
 
 
 @numba.njit(cache=True, _nrt=False)
+def readmit(sa, j):
+    """``Allocator.readmit`` on surface index ``j``: back into the allocation, no held position or
+    frozen command."""
+    sa[SA_FAILED + j] = 0.0
+    sa[SA_HASPOS + j] = 0.0
+    sa[SA_FPOS + j] = 0.0
+    sa[SA_HOLD + j] = 0.0
+    sa[SA_HCMD + j] = 0.0
+
+
+@numba.njit(cache=True, _nrt=False)
 def reconfigured(sa):
     """True once any surface is declared failed (``Allocator.reconfigured``)."""
     for j in range(N_SURF):

@@ -52,7 +52,11 @@ Parameter array ``Pf`` (:data:`N_PF`, read only)
 ``PF_SACT_LEN``    111     length of one actuator-model state
 ``PF_COMP_AFTER``  112     1.0: ``FDISettings.compensate_after_declaration`` (step 8 of the reference)
 ``PF_SOURCE_ID``   113     :data:`SOURCE_ID` at packing (stale-cache guard, see below)
-``PF_ACT``         114     actuator-model parameters (``N_PACT(6)`` = 19, :mod:`.ndi_kernel`)
+``PF_U_HOLD``      114     command of a declared surface: its trim (6, step 9 of the reference)
+``PF_READMIT_N``   120     frames in band that re-admit a declared surface (0: never, last command frozen)
+``PF_READMIT_RAD`` 121     band of the filtered position residual for re-admission (rad)
+``PF_READMIT_MAX`` 122     re-admissions allowed per surface
+``PF_ACT``         123     actuator-model parameters (``N_PACT(6)`` = 19, :mod:`.ndi_kernel`)
 =================  ======  ===================================================================
 
 State array ``Sf`` (:data:`N_SF_BASE` + 2 × ``Pf[PF_SACT_LEN]``, updated in place)
@@ -84,9 +88,11 @@ State array ``Sf`` (:data:`N_SF_BASE` + 2 × ``Pf[PF_SACT_LEN]``, updated in pla
 ``SF_U_NOM_MODEL``     194     ... for the nominal command (6)
 ``SF_RESID``           200     last residual r (3)
 ``SF_COMP_OFF``        203     channel's compensation (4.29) switched off (3)
-``SF_TMP``             206     scratch of one step (``N_TMP`` = 168; no meaning between steps)
-``SF_ACT_CMD``         374     actuator model of the command sent
-``SF_ACT_NOM``         374+L   actuator model of the nominal command (L = ``Pf[PF_SACT_LEN]``)
+``SF_IN_BAND``         206     frames a declared surface's residual stayed in the re-admission band (6)
+``SF_READMITS``        212     re-admissions so far per surface (6)
+``SF_TMP``             218     scratch of one step (``N_TMP`` = 168; no meaning between steps)
+``SF_ACT_CMD``         386     actuator model of the command sent
+``SF_ACT_NOM``         386+L   actuator model of the nominal command (L = ``Pf[PF_SACT_LEN]``)
 =====================  ======  ==============================================================
 
 Flags ``flags`` (:data:`N_FLAGS`, written every step; 0/1 flags and the values the messages print)
@@ -112,6 +118,7 @@ Flags ``flags`` (:data:`N_FLAGS`, written every step; 0/1 flags and the values t
                            6 stale compiled code (``Pf[PF_SOURCE_ID]`` ≠ the compiled :data:`SOURCE_ID`)
 ``F_ERROR_CH``     49      channel of that error
 ``F_ERROR_VAL``    50      the offending value (NNAS: the residual)
+``F_SURF_READMIT`` 51      surface j re-admitted: its re-admission count, else 0 (6)
 =================  ======  ===================================================================
 
 Stale-cache guard
@@ -199,7 +206,11 @@ PF_SYNC = 105
 PF_SACT_LEN = 111
 PF_COMP_AFTER = 112
 PF_SOURCE_ID = 113
-PF_ACT = 114
+PF_U_HOLD = 114
+PF_READMIT_N = 120
+PF_READMIT_RAD = 121
+PF_READMIT_MAX = 122
+PF_ACT = 123
 N_PF = PF_ACT + nk.N_PACT(N_SURF)
 
 SF_NNAS = 0
@@ -229,7 +240,9 @@ SF_U_MODEL = 188
 SF_U_NOM_MODEL = 194
 SF_RESID = 200
 SF_COMP_OFF = 203
-SF_TMP = 206
+SF_IN_BAND = 206
+SF_READMITS = 212
+SF_TMP = 218
 # scratch of one step (offsets from SF_TMP; contents meaningless between steps)
 T_WC = 0
 T_F_IN = 3
@@ -290,7 +303,8 @@ F_AN_SURF = 45
 F_ERROR = 48
 F_ERROR_CH = 49
 F_ERROR_VAL = 50
-N_FLAGS = 51
+F_SURF_READMIT = 51
+N_FLAGS = 57
 
 AN_NONE, AN_NO_REALLOC, AN_DECLARED, AN_ALREADY = 0, 1, 2, 3
 ERR_NNAS, ERR_DETECTOR, ERR_COMPENSATE, ERR_SURF_DETECTOR, ERR_GAIN_DETECTOR, ERR_STALE = 1, 2, 3, 4, 5, 6
@@ -355,6 +369,10 @@ def pack_active_ftc(ctrl) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarra
     pf[PF_SACT_LEN] = lact
     pf[PF_COMP_AFTER] = 1.0 if fdi.compensate_after_declaration else 0.0
     pf[PF_SOURCE_ID] = SOURCE_ID
+    pf[PF_U_HOLD:PF_U_HOLD + 6] = ctrl._u_hold
+    pf[PF_READMIT_N] = ctrl._readmit_frames
+    pf[PF_READMIT_RAD] = fdi.readmit_rad
+    pf[PF_READMIT_MAX] = fdi.readmit_max
     pf[PF_ACT:PF_ACT + pa_act.shape[0]] = pa_act
     sf = np.zeros(N_SF_BASE + 2 * lact)
     sf[SF_NNAS:SF_NNAS + 57] = s_nn
@@ -384,6 +402,8 @@ def pack_active_ftc(ctrl) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarra
     sf[SF_U_NOM_MODEL:SF_U_NOM_MODEL + 6] = ctrl._u_nom_model
     sf[SF_RESID:SF_RESID + 3] = ctrl.last_residual
     sf[SF_COMP_OFF:SF_COMP_OFF + 3] = ctrl._comp_off
+    sf[SF_IN_BAND:SF_IN_BAND + 6] = ctrl._in_band
+    sf[SF_READMITS:SF_READMITS + 6] = ctrl._readmits
     sf[SF_ACT_CMD:SF_ACT_CMD + lact] = sa_cmd
     sf[SF_ACT_CMD + lact:SF_ACT_CMD + 2 * lact] = sa_nom
     return pn, sn, pf, sf
@@ -433,16 +453,49 @@ def _surface_monitor(pf, sf, t_s, meas, alarms, flags):
 
 
 @numba.njit(cache=True)
+def _readmission(pf, sn, sf, flags):
+    """Step 9 of the reference (``ActiveFTCController._surface_monitor`` / ``_readmit_surface``): a
+    declared surface whose filtered position residual stayed under ``Pf[PF_READMIT_RAD]`` for
+    ``Pf[PF_READMIT_N]`` frames goes back into the allocation (at most ``Pf[PF_READMIT_MAX]`` times)."""
+    band = pf[PF_READMIT_RAD]
+    for j in range(N_SURF):
+        if sf[SF_SURF_FAILED + j] != 0.0 and sf[SF_READMITS + j] < pf[PF_READMIT_MAX]:
+            if abs(sf[SF_E_CMD + j]) < band:
+                sf[SF_IN_BAND + j] += 1.0
+            else:
+                sf[SF_IN_BAND + j] = 0.0
+            if sf[SF_IN_BAND + j] >= pf[PF_READMIT_N]:
+                nk.readmit(sn[nk.S_ALLOC:nk.S_ALLOC_END], j)
+                sf[SF_SURF_FAILED + j] = 0.0
+                sf[SF_IN_BAND + j] = 0.0
+                sf[SF_POS_COUNT + j] = 0.0
+                sf[SF_READMITS + j] += 1.0
+                i = int(pf[PF_SURF_CH + j])
+                if i >= 0:
+                    other = False
+                    for k in range(N_SURF):
+                        if sf[SF_SURF_FAILED + k] != 0.0 and int(pf[PF_SURF_CH + k]) == i:
+                            other = True
+                    if not other:
+                        sf[SF_FAILED_CH + i] = 0.0
+                flags[F_SURF_READMIT + j] = sf[SF_READMITS + j]
+                flags[F_ANY] += 1.0
+
+
+@numba.njit(cache=True)
 def _declare_surface(pn, pf, sn, sf, j, i, meas, flags):
     """``ActiveFTCController._declare_surface``: surface j failed, channel i declared (its compensation
     off unless ``Pf[PF_COMP_AFTER]``, step 8 of the reference), the allocator holds j at its measured
-    position with its last command frozen (:func:`.ndi_kernel.declare_failed`)."""
+    position, commanded to its trim (step 9; its last command frozen when re-admission is off)
+    (:func:`.ndi_kernel.declare_failed`)."""
     sf[SF_SURF_FAILED + j] = 1.0
     if i >= 0:
         sf[SF_FAILED_CH + i] = 1.0
         if pf[PF_COMP_AFTER] == 0.0:
             sf[SF_COMP_OFF + i] = 1.0
-    nk.declare_failed(sn[nk.S_ALLOC:nk.S_ALLOC_END], j, False, 0.0, True, sf[SF_U_SENT + j])
+    hold = pf[PF_U_HOLD + j] if pf[PF_READMIT_N] > 0.0 else sf[SF_U_SENT + j]
+    nk.declare_failed(sn[nk.S_ALLOC:nk.S_ALLOC_END], j, False, 0.0, True, hold)
+    sf[SF_IN_BAND + j] = 0.0
     flags[F_SURF_POS + j] = meas[M_SURF + j]
     flags[F_ANY] += 1.0
 
@@ -655,6 +708,8 @@ def active_ftc_step(pn, sn, pf, sf, meas, cmd, out, flags):
                 if sf[SF_POS_COUNT + j] >= pf[PF_FAIL_FRAMES] and sf[SF_SURF_FAILED + j] == 0.0:
                     flags[F_SURF_DECL + j] = 1.0
                     _declare_surface(pn, pf, sn, sf, j, int(pf[PF_SURF_CH + j]), meas, flags)
+            if pf[PF_READMIT_N] > 0.0:
+                _readmission(pf, sn, sf, flags)
     if pf[PF_GAIN_ON] != 0.0:
         err = _gain_monitor(pf, sf, t_s, est, alarms, flags)
         if err:
@@ -881,6 +936,13 @@ class CompiledActiveFTC:
         for j in range(N_SURF):
             if fl[F_SURF_DECL + j]:
                 declared(j, sch[j], "position feedback: it neither follows the command nor the compensation")
+        for j in range(N_SURF):
+            if fl[F_SURF_READMIT + j]:
+                i = sch[j]
+                ev.append(Event(t_s, "reconfiguration",
+                                f"{surf[j]} re-admitted to the allocation: it has followed its command for "
+                                f"{self.fdi.readmit_s:.1f} s (re-admission {int(fl[F_SURF_READMIT + j])} of "
+                                f"{self.fdi.readmit_max})", ch[i] if i >= 0 else surf[j], "info"))
         for i in range(3):
             if fl[F_GAIN_ON + i]:
                 ev.append(Event(t_s, "detection", f"{ch[i]} effectiveness "

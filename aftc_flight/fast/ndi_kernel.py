@@ -72,7 +72,7 @@ import numpy as np
 from ..controllers.defaults import DEFAULT_GAINS, FlightGains
 from ..controllers.interface import ControlOutput, FlightCommand, Measured
 from . import layout as L
-from .alloc_kernel import (N_PALLOC, N_SALLOC, alloc_reset, allocate, clip_float, declare_failed,
+from .alloc_kernel import (N_PALLOC, N_SALLOC, alloc_reset, allocate, clip_float, declare_failed, readmit,
                            ganged_gin, ganged_virtual, inv3, mul3, pack_alloc, priority_wls,
                            reconfigured, redistributed_pinv, to_surfaces)
 from .layout import (C_HAS_DDOT, C_VT, C_X, C_XDDOT, C_XDOT, M_ALPHA, M_BETA, M_P, M_SURF, M_VT,
@@ -86,7 +86,7 @@ __all__ = [
     "pack_ndi", "pack_alloc", "pack_actuator", "pack_measured", "pack_command",
     "apply_g_out_inverse", "rate_command", "accel_demand", "inner_virtual", "throttle",
     "ganged_gin", "inv3", "mul3", "ganged_virtual", "to_surfaces", "allocate", "declare_failed",
-    "reconfigured", "alloc_reset", "priority_wls", "redistributed_pinv", "clip_float",
+    "reconfigured", "readmit", "alloc_reset", "priority_wls", "redistributed_pinv", "clip_float",
     "actuator_step", "ndi_step", "ndi_reset", "CompiledNDI",
 ]
 

@@ -1,10 +1,13 @@
 # yaml-language-server: $schema=../../schema/scenario.schema.json
 extends: ../base/yf22_realistic.yaml
-# Measured (seed 7, aftc-flight compare): mu RMSE deg ndi 1.73, adaptive-ftc 2.76, indi 1.21 (all ok);
-# active-ftc crashed at 36.9 s: its NNAS detects the aileron mismatch (0.31 s), its fault analyzer declares
-# both ailerons failed at 27.4 s ("neither follows the command nor the compensation"), and they stay
-# removed from the allocation after the link recovers at 30 s; the bank doublet at 30 s is then flown
-# without ailerons. With p = 0.5 every controller is unaffected (mu 0.56-1.61).
+# Measured (seed 7, aftc-flight compare): mu RMSE deg ndi 1.73, adaptive-ftc 2.76, indi 1.21, active-ftc
+# 8.36 (all ok): the active FTC's NNAS detects the aileron mismatch (0.31 s) and compensates what is a
+# link fault (mu 11.7 deg RMSE over 10-30 s, NDI 1.9); its fault analyzer declares both ailerons failed at
+# 27.4 s ("neither follows the command nor the compensation"); commanded to trim, they follow once the
+# link is back and are re-admitted at 30.0 s (step 9 of aftc_flight.controllers.active_ftc), so the bank
+# doublet at 30 s is flown with ailerons (mu 0.71 deg from 32 s; NDI 1.89). With a permanent declaration
+# (readmit_s = 0, the behaviour before) it crashed at 36.9 s. With p = 0.5 every controller is unaffected
+# (mu 0.56-1.61).
 name: realistic-aileron-command-dropout
 description: >
   Link fault: the aileron command link (controller -> both aileron servos) loses each command sample

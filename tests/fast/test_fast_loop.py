@@ -224,6 +224,17 @@ def test_link_faults_equal_reference(rel, controller):
                                                         "fault_true_aileron_deg"))
 
 
+@pytest.mark.parametrize("rel,duration_s,needle", [
+    ("realistic/aileron_command_dropout.yaml", 32.0, "re-admitted"),  # declared 27.4 s, re-admitted 30.0 s
+    ("realistic/rudder_hardover_stop.yaml", 16.0, "removed from allocation")])  # re-ganged, redistributed
+def test_readmission_and_saturated_reallocation_equal_reference(rel, duration_s, needle):
+    sc = _sc(rel, duration_s)
+    ref = _ref(sc, "active-ftc", seed=7)
+    fast = loop.run(sc, "active-ftc", seed=7)
+    _assert_same(ref, fast)
+    assert any(needle in e.text for e in fast.events), [e.text for e in fast.events]
+
+
 def test_deterministic_and_block_sinks():
     sc = _sc("realistic/aileron_bias_step.yaml", 2.0)
     a = loop.run(sc, "ndi", seed=5)

@@ -300,6 +300,20 @@ def test_allocate_reconfigured(model, failed):
         assert redistributed > 10, redistributed
 
 
+def test_readmit_clears_the_kernel_state_like_the_allocator():
+    alloc = Allocator(alloc_config())
+    alloc.declare_failed(SURFACES[4], None, command_rad=0.05)
+    alloc.declare_failed(SURFACES[1], 0.087)
+    _, sa = K.pack_alloc(alloc)
+    alloc.readmit(SURFACES[4])
+    K.readmit(sa, 4)
+    assert np.array_equal(sa, K.pack_alloc(alloc)[1])
+    alloc.readmit(SURFACES[1])
+    K.readmit(sa, 1)
+    assert np.array_equal(sa, K.pack_alloc(alloc)[1])
+    assert not K.reconfigured(sa)
+
+
 def test_allocate_ganged_with_offset(model):
     rng = np.random.default_rng(71)
     alloc = Allocator(alloc_config())

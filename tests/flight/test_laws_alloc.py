@@ -91,6 +91,13 @@ def test_failed_surface_held_and_others_take_over():
     assert np.max(np.abs(u2[:4])) < 10 * DEG
     with pytest.raises(ValueError, match="unknown surface"):
         alloc.declare_failed("nope")
+    # re-admission: back to the ganged allocation of a fresh allocator, bit for bit
+    alloc.reset()
+    alloc.declare_failed("ar", stuck, command_rad=0.0)
+    alloc.readmit("ar")
+    assert not alloc.reconfigured
+    fresh = Allocator(alloc.config)
+    np.testing.assert_array_equal(alloc.allocate(b, nu)[0], fresh.allocate(b, nu)[0])
 
 
 def test_rudder_at_its_stop_drives_the_other_to_the_opposite_stop():

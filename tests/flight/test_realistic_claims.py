@@ -15,10 +15,12 @@
   more than halves active FTC's μ RMSE against the seed's switch-off (full 40 s run: 0.57 vs 1.31°;
   from the declaration on, in the 30 s window of the test: 0.54 vs 1.47°).
 
+* Aileron command-link dropout: the ailerons declared failed during the dropout are re-admitted
+  once the link is back; with a permanent declaration the aircraft is lost.
 * Left-rudder hardover to the +30° stop: declared, the other rudder driven to its opposite stop, β
   RMSE a fraction of NDI's.
 
-About 4 s on this machine with the compiled loop (fourteen runs of 20-30 s of flight).
+About 5 s on this machine with the compiled loop (sixteen runs of 20-40 s of flight).
 """
 
 from pathlib import Path
@@ -133,6 +135,7 @@ def test_compensation_after_declaration_more_than_halves_stuck_aileron_error(mon
         assert r.status == "ok"
         assert any(e.kind == "failure_declared" and e.text.startswith("aileron_right") for e in r.events)
         assert r.metrics["false_alarms"]["count"] == 0
+    assert not any("re-admitted" in e.text for e in on.events)  # stuck at 5°: never back in band
     t_decl = next(e.t_s for e in on.events if e.kind == "failure_declared")
     assert t_decl == next(e.t_s for e in off.events if e.kind == "failure_declared")  # same flight until then
 
@@ -146,3 +149,28 @@ def test_compensation_after_declaration_more_than_halves_stuck_aileron_error(mon
     # the other axes do not pay for it
     for ax in ("beta_deg", "alpha_deg"):
         assert on.metrics["tracking_rmse"][ax] <= 1.05 * off.metrics["tracking_rmse"][ax]
+
+
+@pytest.mark.jsbsim
+def test_declared_ailerons_are_readmitted_once_the_link_recovers(monkeypatch):
+    """90 % aileron command dropout from 10 to 30 s: both ailerons are declared failed (27.4 s), are
+    commanded to their trim, follow it, and are re-admitted when the link is back (step 9 of
+    :mod:`aftc_flight.controllers.active_ftc`); the bank doublet at 30 s is then flown with ailerons
+    (μ RMSE from 32 s: 0.71°, NDI 1.89°). With a permanent declaration (``readmit_s`` = 0, the previous
+    behaviour) the doublet is flown without ailerons and the aircraft is lost (36.9 s)."""
+    sc = load_scenario(REALISTIC / "aileron_command_dropout.yaml")
+    on = runner.run(sc, "active-ftc")
+    assert on.status == "ok", on.message
+    decl = {e.text.split()[0]: e.t_s for e in on.events if e.kind == "failure_declared"}
+    readm = {e.text.split()[0]: e.t_s for e in on.events if "re-admitted" in e.text}
+    assert set(decl) == set(readm) == {"aileron_left", "aileron_right"}
+    assert all(readm[s] >= decl[s] + 2.0 for s in decl)  # readmit_s = 2 s in band first
+    assert on.signals["failed_aileron"][-1] == 0.0
+    t = np.asarray(on.time_s)
+    late = t >= 32.0
+    mu_rmse = float(np.sqrt(np.mean((on.signals["mu_deg"][late] - on.signals["mu_cmd_deg"][late]) ** 2)))
+    assert mu_rmse < 1.0, mu_rmse
+    _active_ftc_with(monkeypatch, readmit_s=0.0)
+    off = runner.run(sc, "active-ftc")
+    assert off.status != "ok"
+    assert not any("re-admitted" in e.text for e in off.events)
