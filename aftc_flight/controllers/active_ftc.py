@@ -51,7 +51,8 @@ Per step, for the seed's three channels c ∈ {aileron, elevator, rudder} (δa, 
    what is compensated. After a declaration the allocator
    (:meth:`~aftc_flight.controllers.allocation.Allocator.allocate`) keeps the seed's ganged inversion
    with the failed surface as a known offset while every channel keeps a surface (one rudder left
-   takes the whole δr), else the bounded least squares; the declared surface keeps its last command.
+   takes the whole δr), else the bounded least squares; the declared surface is commanded to its
+   trim (step 9).
 7. **Gain form of the estimate** (:meth:`ActiveFTCController._gain_monitor`): the NNAS estimate M
    divided by the channel deflection, by exponentially weighted least squares, detects a loss of
    effectiveness that the additive threshold misses (the fault is proportional to a deflection

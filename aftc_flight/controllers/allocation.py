@@ -308,7 +308,8 @@ class Allocator:
         ``command_rad``: the command it then keeps receiving (frozen). Without it the surface is
         commanded to the position it is accounted at, which is right for a stuck surface but feeds
         back on a surface that still responds with an offset (a declared bias: commanding it to its
-        measured position walks it to the limit); the active FTC always freezes the last command.
+        measured position walks it to the limit); the active FTC commands it to its trim deflection
+        (or freezes the last command with re-admission off).
         """
         try:
             i = self.config.surfaces.index(surface)
