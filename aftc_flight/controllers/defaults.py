@@ -180,6 +180,19 @@ class FDISettings:
     compensating a fault of the link), 0.71° from 32 s (NDI 1.89°). No other realistic or paper case
     changes (no surface is re-admitted there; stuck 5°, hardover 10°/30°, floating surfaces stay
     away from their trim command).
+
+    Where this loses, over seeds 0–7 of the aileron command dropout (``aftc-flight campaign``): μ RMSE
+    18.4 ± 7.3° and 2 of 8 flights diverged (NDI 1.89 ± 0.16°, INDI 1.59 ± 1.03°, none lost): the
+    NNAS reads the held commands as an actuator fault and the compensation's actuator lead (2.8×
+    at high frequency) feeds it back through a surface that is not following. Measured and not
+    adopted: switching the lead off on a channel for 1 s whenever a surface's position residual
+    departs by more than ``surface_alarm_rad`` from its own 1 s average (the surface is not
+    following dynamically): dropout seeds 0–7 μ 1.3–4.2°, none diverged; but the intermittent
+    aileron fault 1.01 → 1.86°, the stuck aileron 0.57 → 0.68°, the bias step 0.54 → 0.60°, and by
+    construction the gate also opens on any fault ramp faster than 1°/s (the paper triangles), the
+    case the lead exists for. Clipping the compensation to the channel travel does not help (2/8
+    diverged). The NNAS is an actuator-fault method; telling a link fault from an intermittent
+    actuator fault needs information the loop does not have (link sequence numbers, servo echoes).
     """
 
     channels: tuple[str, ...] = ("aileron", "elevator", "rudder")

@@ -132,3 +132,41 @@ def test_faulted_axis_of_each_channel():
     rt = _table_module()
     assert [rt.faulted_axis(c) for c in ("aileron_right", "stabilator_left", "elevator", "rudder", "p", "vt", None)] \
         == ["mu_deg", "alpha_deg", "alpha_deg", "beta_deg", "mu_deg", None, None]
+
+
+def _script(name: str):
+    import importlib.util
+    import sys
+    from pathlib import Path
+
+    scripts = Path(__file__).resolve().parents[2] / "scripts"
+    sys.path.insert(0, str(scripts))
+    try:
+        spec = importlib.util.spec_from_file_location(f"{name}_script", scripts / f"{name}.py")
+        mod = importlib.util.module_from_spec(spec)
+        spec.loader.exec_module(mod)
+    finally:
+        sys.path.remove(str(scripts))
+    return mod
+
+
+def test_severity_sweep_changes_only_the_fault_size(capsys):
+    """scripts/severity_sweep.py: a family's scenario with its fault resized (SI amplitude), all else
+    equal; unknown families and bad seed lists exit 2 with a one-line error."""
+    from pathlib import Path
+
+    from aftc_flight.scenario.model import load_scenario
+
+    sw = _script("severity_sweep")
+    root = Path(__file__).resolve().parents[2] / "scenarios" / "realistic"
+    for fam, (stem, _unit, sizes, k) in sw.FAMILIES.items():
+        sc = load_scenario(root / f"{stem}.yaml")
+        big = sw.sized(sc, sizes[-1] * k)
+        assert big.faults[0].shape.amplitude == pytest.approx(sizes[-1] * k), fam
+        assert big.faults[0].channel == sc.faults[0].channel and big.faults[0].mode == sc.faults[0].mode
+        assert big.model_dump(exclude={"faults"}) == sc.model_dump(exclude={"faults"})
+        assert sc.faults[0].shape.amplitude != big.faults[0].shape.amplitude or len(sizes) == 1
+    assert sw.main(["nope"]) == 2
+    assert "unknown family 'nope'" in capsys.readouterr().err
+    assert sw.main(["--seeds", "1,x"]) == 2
+    assert "comma-separated integers" in capsys.readouterr().err
