@@ -6,8 +6,8 @@ of scenarios/realistic/, 2 worker processes).
 Table 1 (the headline, on which the issue-4 criterion "active FTC ≤ 0.5 × NDI" is judged): per
 scenario, status and plain RMSE (deg, seed eq. 4.31, against the command) on the faulted axis for
 active FTC / NDI / INDI / adaptive FTC, the active-FTC/NDI ratio, the active FTC's detection delay per
-faulted channel, its false alarms, and the surfaces it declared failed. The fault-free flight reports
-the worst axis.
+faulted channel (with the largest true fault in deg: the issue's delay item is for faults >= 3°), its
+false alarms, and the surfaces it declared failed. The fault-free flight reports the worst axis.
 
 Table 2 (explains table 1; ``--no-paired`` skips it): each controller also flies the scenario's
 fault-free twin (:func:`aftc_flight.flight.metrics.fault_free_twin`: same seed, hence the same gust
@@ -26,6 +26,8 @@ import math
 import sys
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
+
+import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
 CONTROLLERS = ("active-ftc", "ndi", "indi", "adaptive-ftc")
@@ -59,6 +61,9 @@ def _one(job: tuple[str, str, bool]) -> dict:
            "true": {ax: r.signals[f"true_{ax}"] for ax in ("beta_deg", "alpha_deg", "mu_deg")}}
     if ctrl == "active-ftc" and not twin:
         out["detection"] = {k: v.get("delay_s") for k, v in r.metrics.get("detection", {}).items()}
+        # largest true fault per detected channel (deg): the "delay <= 0.5 s for faults >= 3 deg" item
+        out["max_fault"] = {k: float(np.max(np.abs(r.signals[f"fault_true_{k}_deg"])))
+                            for k in out["detection"] if f"fault_true_{k}_deg" in r.signals}
         out["false_alarms"] = r.metrics.get("false_alarms", {}).get("count")
         out["failed"] = [e.text.split(" ")[0] for e in r.events if e.kind == "failure_declared"]
     return out
@@ -121,7 +126,9 @@ def main(argv: list[str] | None = None) -> int:
         pr = pairs.get(p)
         pcell = f"{_ratio(pr[0]['active-ftc'], pr[0]['ndi']):8.2f}" if pr else f"{'-':>8s}"
         af = rows["active-ftc"]
-        det = ", ".join(f"{k} {d:.2f}s" if d is not None else f"{k} missed"
+        mf = af.get("max_fault", {})
+        det = ", ".join((f"{k} {d:.2f}s" if d is not None else f"{k} missed")
+                        + (f" (max {mf[k]:.1f}°)" if k in mf else "")
                         for k, d in af.get("detection", {}).items())
         print(f"{Path(p).stem:30s} {axis[:-4]:5s} {cell('active-ftc')} {cell('ndi')} {cell('indi')} "
               f"{cell('adaptive-ftc')} {ratio:7.2f} {pcell}  {det or '-'} / FA {af.get('false_alarms')} / "
