@@ -95,6 +95,19 @@ Per step, for the seed's three channels c ∈ {aileron, elevator, rudder} (δa, 
    declared again when it next fails to follow (one 0.5 s failure window later): ``readmit_max`` = 2
    re-admissions per surface and flight, after which the declaration latches. ``readmit_s = 0``
    restores the permanent declaration with the last command frozen.
+10. **Stale gyro samples** (departure from the seed, which assumes every sample arrives;
+    ``FDISettings.stale_settle_s``). A measurement link that drops or delays gyro samples makes the
+    controller use an old p, q or r (``Measured.omega_age_s`` > 0: a sensor bus stamps its samples, so
+    the flight computer knows). The residual (4.20) of such a step compares a prediction from old rates
+    with a derivative of held ones: the NNAS would read it as an actuator fault. Each channel whose
+    residual uses a stale gyro sample (a nonzero entry of :math:`g_{in}^{-1}` on that axis: the
+    elevator for q, aileron and rudder for p and r) passes a NaN residual to its NNAS and analyzer,
+    i.e. holds them (the core's rule for a missing sample: state and estimate unchanged), while the
+    sample is stale and for ``stale_settle_s`` (0.15 s) after the last stale one, the settling of the
+    filtered derivative (second order, 40 rad/s, ζ 0.7: 4/(ζω) = 0.14 s). The estimate, its
+    compensation and the alarms keep their held values; the recorded residual is the computed one. A
+    command link carries no such stamp back: a dropped or delayed surface command is invisible to the
+    loop except through the surface position (step 6).
 """
 
 from __future__ import annotations
@@ -198,6 +211,8 @@ class ActiveFTCController(NDIController):
         self._in_band = [0] * n  # frames a declared surface's position residual stayed under readmit_rad
         self._readmits = [0] * n  # re-admissions so far (step 9)
         self._readmit_frames = int(round(self.fdi.readmit_s / self.dt_s))
+        self._stale_frames = int(round(self.fdi.stale_settle_s / self.dt_s))
+        self._stale = [0, 0, 0]  # frames left in the stale window per gyro (p, q, r), step 10
         # multiplicative (gain) form of the fault estimate, step 7
         self._t_pinv = np.linalg.pinv(self.allocator.ganging)
         self._sxy = [0.0] * 3
@@ -257,16 +272,31 @@ class ActiveFTCController(NDIController):
             r = [math.nan] * 3
             r_remain = [math.nan] * 3
         self.last_residual = np.array(r)
+        # step 10: channels whose residual uses a stale gyro sample hold their NNAS and analyzer updates
+        r_in, rem = r, r_remain
+        if self._stale_frames > 0:
+            st, age = self._stale, m.omega_age_s.tolist()
+            for c in range(3):
+                if age[c] > 0.0:
+                    st[c] = self._stale_frames
+                elif st[c] > 0:
+                    st[c] -= 1
+            if (st[0] or st[1] or st[2]) and g_inv is not None:
+                r_in, rem = list(r), list(r_remain)
+                for i in range(3):
+                    if any(st[c] > 0 and g_inv[i][c] != 0.0 for c in range(3)):
+                        r_in[i] = math.nan
+                        rem[i] = math.nan
         # step 8: the declared surfaces' part taken out of the residual, g_in^-1 B (δ_meas - u_m), added
         # back to the reported fault estimate (diagnostics only: the compensation uses M)
         decl = None
         if u_res is not self._u_model and g_inv is not None:
             decl = mul3(g_inv, (b @ (u_res - self._u_model)).tolist())
         # 2. NNAS (estimates-only fast path of the core bank), 3. detection
-        est = self.nnas.step_estimates(r)
+        est = self.nnas.step_estimates(r_in)
         fdi, dt, isf = self.fdi, self.dt_s, math.isfinite
         a_det = dt / (fdi.detection_filter_s + dt)
-        md, rd, rem = self._m_det, self._rho_det, r_remain
+        md, rd = self._m_det, self._rho_det
         for i in range(3):  # first-order filters of M and ρ, holding non-finite samples
             e, x = est[i], rem[i]
             md[i] = md[i] + a_det * ((e if isf(e) else md[i]) - md[i])

@@ -193,6 +193,13 @@ class FDISettings:
     case the lead exists for. Clipping the compensation to the channel travel does not help (2/8
     diverged). The NNAS is an actuator-fault method; telling a link fault from an intermittent
     actuator fault needs information the loop does not have (link sequence numbers, servo echoes).
+
+    Stale gyro samples (``stale_settle_s`` = 0.15 s, step 10 of
+    :mod:`aftc_flight.controllers.active_ftc`): the settling time 4/(ζω_n) of the filtered-gyro
+    derivative (40 rad/s, ζ 0.7), chosen from the filter, not from a flight. Measured (seed 7): the
+    90 % q-measurement dropout α RMSE 3.84° → 0.48° (NDI 0.44°, INDI 0.63°), false alarms 2 → 0;
+    no other shipped case has a measurement link, so none changes (a command link gives the
+    controller no sample age).
     """
 
     channels: tuple[str, ...] = ("aileron", "elevator", "rudder")
@@ -232,6 +239,10 @@ class FDISettings:
     readmit_s: float = 2.0
     readmit_rad: float = 0.5 * DEG
     readmit_max: int = 2
+    # stale gyro samples (step 10 of aftc_flight.controllers.active_ftc): a channel whose residual uses a
+    # gyro sample older than this step's (Measured.omega_age_s > 0) holds its NNAS and analyzer updates,
+    # and for stale_settle_s after the last stale sample (the filtered derivative's settling); 0 = off
+    stale_settle_s: float = 0.15
 
 
 DEFAULT_GAINS = FlightGains()

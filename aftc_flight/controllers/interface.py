@@ -32,6 +32,10 @@ class Measured:
         surface of a ganged pair failed, never by the control laws.
     throttle : float
         Current throttle setting 0..1.
+    omega_age_s : ndarray (3,)
+        Age of the gyro samples [p, q, r] the controller received (s): 0 for this step's sample; the
+        time since it was sent when a measurement link delivered an older one (a delayed or held
+        sample; a real sensor bus stamps its samples). Zeros by default.
     """
 
     t_s: float
@@ -47,6 +51,7 @@ class Measured:
     qbar_pa: float
     surf_pos_rad: np.ndarray
     throttle: float
+    omega_age_s: np.ndarray = field(default_factory=lambda: np.zeros(3))
 
     @property
     def alpha_rad(self) -> float:

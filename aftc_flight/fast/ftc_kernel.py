@@ -56,7 +56,8 @@ Parameter array ``Pf`` (:data:`N_PF`, read only)
 ``PF_READMIT_N``   120     frames in band that re-admit a declared surface (0: never, last command frozen)
 ``PF_READMIT_RAD`` 121     band of the filtered position residual for re-admission (rad)
 ``PF_READMIT_MAX`` 122     re-admissions allowed per surface
-``PF_ACT``         123     actuator-model parameters (``N_PACT(6)`` = 19, :mod:`.ndi_kernel`)
+``PF_STALE_N``     123     frames a stale gyro sample keeps its channels' updates held (0: off, step 10)
+``PF_ACT``         124     actuator-model parameters (``N_PACT(6)`` = 19, :mod:`.ndi_kernel`)
 =================  ======  ===================================================================
 
 State array ``Sf`` (:data:`N_SF_BASE` + 2 × ``Pf[PF_SACT_LEN]``, updated in place)
@@ -90,9 +91,10 @@ State array ``Sf`` (:data:`N_SF_BASE` + 2 × ``Pf[PF_SACT_LEN]``, updated in pla
 ``SF_COMP_OFF``        203     channel's compensation (4.29) switched off (3)
 ``SF_IN_BAND``         206     frames a declared surface's residual stayed in the re-admission band (6)
 ``SF_READMITS``        212     re-admissions so far per surface (6)
-``SF_TMP``             218     scratch of one step (``N_TMP`` = 168; no meaning between steps)
-``SF_ACT_CMD``         386     actuator model of the command sent
-``SF_ACT_NOM``         386+L   actuator model of the nominal command (L = ``Pf[PF_SACT_LEN]``)
+``SF_STALE``           218     frames left in the stale window per gyro p, q, r (3, step 10)
+``SF_TMP``             221     scratch of one step (``N_TMP`` = 168; no meaning between steps)
+``SF_ACT_CMD``         389     actuator model of the command sent
+``SF_ACT_NOM``         389+L   actuator model of the nominal command (L = ``Pf[PF_SACT_LEN]``)
 =====================  ======  ==============================================================
 
 Flags ``flags`` (:data:`N_FLAGS`, written every step; 0/1 flags and the values the messages print)
@@ -149,7 +151,7 @@ from ..controllers.interface import ControlOutput, FlightCommand, Measured
 from ..runtime import Event
 from . import fdi_kernel as fk
 from . import ndi_kernel as nk
-from .layout import (M_PDOT, M_SURF, N_CMD, N_MEAS, N_OUT, N_SURF, O_ALARM, O_FAILED, O_FAULT_EST,
+from .layout import (M_AGE, M_PDOT, M_SURF, N_CMD, N_MEAS, N_OUT, N_SURF, O_ALARM, O_FAILED, O_FAULT_EST,
                      O_RESIDUAL, O_SURF, O_THROTTLE, O_WCMD)
 
 RAD2DEG = 180.0 / math.pi
@@ -210,7 +212,8 @@ PF_U_HOLD = 114
 PF_READMIT_N = 120
 PF_READMIT_RAD = 121
 PF_READMIT_MAX = 122
-PF_ACT = 123
+PF_STALE_N = 123
+PF_ACT = 124
 N_PF = PF_ACT + nk.N_PACT(N_SURF)
 
 SF_NNAS = 0
@@ -242,7 +245,8 @@ SF_RESID = 200
 SF_COMP_OFF = 203
 SF_IN_BAND = 206
 SF_READMITS = 212
-SF_TMP = 218
+SF_STALE = 218
+SF_TMP = 221
 # scratch of one step (offsets from SF_TMP; contents meaningless between steps)
 T_WC = 0
 T_F_IN = 3
@@ -373,6 +377,7 @@ def pack_active_ftc(ctrl) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarra
     pf[PF_READMIT_N] = ctrl._readmit_frames
     pf[PF_READMIT_RAD] = fdi.readmit_rad
     pf[PF_READMIT_MAX] = fdi.readmit_max
+    pf[PF_STALE_N] = ctrl._stale_frames
     pf[PF_ACT:PF_ACT + pa_act.shape[0]] = pa_act
     sf = np.zeros(N_SF_BASE + 2 * lact)
     sf[SF_NNAS:SF_NNAS + 57] = s_nn
@@ -404,6 +409,7 @@ def pack_active_ftc(ctrl) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarra
     sf[SF_COMP_OFF:SF_COMP_OFF + 3] = ctrl._comp_off
     sf[SF_IN_BAND:SF_IN_BAND + 6] = ctrl._in_band
     sf[SF_READMITS:SF_READMITS + 6] = ctrl._readmits
+    sf[SF_STALE:SF_STALE + 3] = ctrl._stale
     sf[SF_ACT_CMD:SF_ACT_CMD + lact] = sa_cmd
     sf[SF_ACT_CMD + lact:SF_ACT_CMD + 2 * lact] = sa_nom
     return pn, sn, pf, sf
@@ -663,6 +669,25 @@ def active_ftc_step(pn, sn, pf, sf, meas, cmd, out, flags):
             r_rem[i] = math.nan
     for i in range(3):
         sf[SF_RESID + i] = r[i]
+    # step 10: channels whose residual uses a stale gyro sample hold their NNAS and analyzer updates
+    if pf[PF_STALE_N] > 0.0:
+        any_stale = False
+        for c in range(3):
+            if meas[M_AGE + c] > 0.0:
+                sf[SF_STALE + c] = pf[PF_STALE_N]
+            elif sf[SF_STALE + c] > 0.0:
+                sf[SF_STALE + c] -= 1.0
+            if sf[SF_STALE + c] > 0.0:
+                any_stale = True
+        if any_stale and inv_ok:
+            for i in range(3):
+                hold = False
+                for c in range(3):
+                    if sf[SF_STALE + c] > 0.0 and g_inv[i, c] != 0.0:
+                        hold = True
+                if hold:
+                    r[i] = math.nan
+                    r_rem[i] = math.nan
     # step 8: the declared surfaces' part g_in^-1 B (δ_meas - u_m), added to the reported estimate only
     decl = sf[SF_TMP + T_DECL:SF_TMP + T_DECL + 3]
     declared = declared and inv_ok
@@ -807,7 +832,7 @@ def active_ftc_step(pn, sn, pf, sf, meas, cmd, out, flags):
         out[O_FAULT_EST + i] = est[i] + decl[i] if declared else est[i]
         out[O_ALARM + i] = alarms[i]
         out[O_FAILED + i] = sf[SF_FAILED_CH + i]
-        out[O_RESIDUAL + i] = r[i]
+        out[O_RESIDUAL + i] = sf[SF_RESID + i]  # the residual, also where step 10 held the update
 
 
 # ------------------------------------------------------------------ Python drop-in

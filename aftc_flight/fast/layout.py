@@ -19,7 +19,8 @@ M_BETA, M_ALPHA, M_MU = 7, 8, 9         # x_out_rad (seed order)
 M_PHI, M_THETA, M_PSI, M_GAMMA = 10, 11, 12, 13
 M_VT, M_ALT, M_QBAR, M_THROTTLE = 14, 15, 16, 17
 M_SURF = 18                             # surf_pos_rad[0:6] at 18..23
-N_MEAS = M_SURF + N_SURF
+M_AGE = M_SURF + N_SURF                 # omega_age_s[0:3] (p, q, r sample age, s) at 24..26
+N_MEAS = M_AGE + 3
 
 # -- cmd --
 C_X = 0            # x_out_cmd_rad [β, α, μ] at 0..2

@@ -569,7 +569,7 @@ def _python_controller_step(ctrl, meas, cmd, out):
                   x_out_rad=np.array(m[L.M_BETA:L.M_BETA + 3]), phi_rad=m[L.M_PHI], theta_rad=m[L.M_THETA],
                   psi_rad=m[L.M_PSI], gamma_rad=m[L.M_GAMMA], vt_mps=m[L.M_VT], alt_m=m[L.M_ALT],
                   qbar_pa=m[L.M_QBAR], surf_pos_rad=np.array(m[L.M_SURF:L.M_SURF + L.N_SURF]),
-                  throttle=m[L.M_THROTTLE])
+                  throttle=m[L.M_THROTTLE], omega_age_s=np.array(m[L.M_AGE:L.M_AGE + 3]))
     o = ctrl.step(mo, cmd)
     out[L.O_SURF:L.O_SURF + L.N_SURF] = o.surf_cmd_rad
     out[L.O_THROTTLE] = o.throttle_cmd

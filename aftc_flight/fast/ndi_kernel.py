@@ -212,6 +212,7 @@ def pack_measured(m: Measured, out: np.ndarray | None = None) -> np.ndarray:
     a[L.M_QBAR] = m.qbar_pa
     a[L.M_THROTTLE] = m.throttle
     a[M_SURF:M_SURF + N_SURF] = m.surf_pos_rad
+    a[L.M_AGE:L.M_AGE + 3] = m.omega_age_s
     return a
 
 

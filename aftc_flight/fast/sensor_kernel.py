@@ -417,3 +417,11 @@ def measure(tr, sp, ss, z, meas, k, sfi, sfd, serr, slink, has_links):
     meas[L.M_THROTTLE] = tr[T_THR]
     for i in range(L.N_SURF):
         meas[L.M_SURF + i] = tr[T_SURF + i]
+    for c in range(3):  # gyro sample ages (Measured.omega_age_s, LinkBank.age_steps)
+        age = 0.0
+        if has_links:
+            r = int(slink[c])
+            if r >= 0:
+                kk = min(k, sfd.shape[1] - 1)
+                age = (kk - int(sfd[r, kk])) * sp[SP_DT]
+        meas[L.M_AGE + c] = age

@@ -268,6 +268,15 @@ class LinkBank:
             out[c] = h[self._src[c][k]]
         return np.array(out)
 
+    def age_steps(self, k: int, col: int) -> int:
+        """How many steps old the sample that column ``col``'s receiver holds at step ``k`` is (0: this
+        step's; 0 for a column without link faults)."""
+        src = self._src.get(col)
+        if src is None:
+            return 0
+        k = min(k, self.n - 1)
+        return k - src[k]
+
     def transmit_value(self, k: int, col: int, value: float) -> float:
         """Send one column's sample at step ``k`` (it must be linked) and return what its receiver gets."""
         k = min(k, self.n - 1)

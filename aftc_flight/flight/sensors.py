@@ -99,6 +99,9 @@ def _sigma_from(section: dict[str, float], name: str) -> float:
     return float(section.get(rad_key, 0.0))
 
 
+_ZERO3 = np.zeros(3)
+
+
 class SensorModel:
     """Noise, bias and the angular-acceleration sensor.
 
@@ -243,9 +246,12 @@ class SensorModel:
             if links is None:
                 for ch, v in clean.items():
                     err[ch] = float((omega[_OMEGA[ch]] if ch in _OMEGA else xout[_XOUT[ch]]) - v)
+        age = _ZERO3
         if links is not None:  # the measurement link to the controller (after the sensor faults)
             t = truth.t_s if t_s is None else t_s
             k = int(round(t / self.dt_s))
+            if any(c < 3 for c in links.linked):  # gyro sample ages (Measured.omega_age_s)
+                age = np.array([links.age_steps(k, c) * self.dt_s for c in range(3)])
             ol, xl = omega.tolist(), xout.tolist()  # plain floats: the same doubles, cheaper arithmetic
             c5 = ([float(clean[ch]) for ch in ("p", "q", "r", "beta", "alpha")] if self.faults
                   else [ol[0], ol[1], ol[2], xl[0], xl[1]])
@@ -294,5 +300,5 @@ class SensorModel:
             phi_rad=phi, theta_rad=theta, psi_rad=psi, gamma_rad=truth.gamma_rad,
             vt_mps=vt, alt_m=truth.alt_m + self._n("alt"),
             qbar_pa=truth.qbar_pa, surf_pos_rad=np.asarray(truth.surf_pos_rad, dtype=float),
-            throttle=truth.throttle)
+            throttle=truth.throttle, omega_age_s=age.copy())
         return m

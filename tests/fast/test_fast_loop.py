@@ -235,6 +235,21 @@ def test_readmission_and_saturated_reallocation_equal_reference(rel, duration_s,
     assert any(needle in e.text for e in fast.events), [e.text for e in fast.events]
 
 
+def test_stale_gyro_hold_equals_reference():
+    """Active FTC step 10 in the kernel: a p measurement delay (lateral channels held) and a q
+    dropout (elevator held, in and out of the stale window) give the reference's numbers."""
+    base = _sc("realistic/q_sensor_dropout.yaml", 14.0)
+    data = base.model_dump(by_alias=True)
+    data["faults"] = [
+        {"channel": "q", "mode": "dropout", "shape": {"type": "step", "start_s": 10.0, "amplitude": 0.5}},
+        {"channel": "p", "mode": "delay", "shape": {"type": "step", "start_s": 11.0, "amplitude_s": 0.05,
+                                                    "end_s": 12.5}}]
+    sc = validate_scenario(data)
+    ref = _ref(sc, "active-ftc", seed=3)
+    fast = loop.run(sc, "active-ftc", seed=3)
+    _assert_same(ref, fast)
+
+
 def test_deterministic_and_block_sinks():
     sc = _sc("realistic/aileron_bias_step.yaml", 2.0)
     a = loop.run(sc, "ndi", seed=5)

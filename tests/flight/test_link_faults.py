@@ -393,3 +393,80 @@ def test_compiled_loop_flies_link_faults_like_the_python_runner_or_declines_them
     assert (fast.status, fast.time_s.size) == (ref.status, ref.time_s.size)
     for name, v in ref.signals.items():
         assert np.allclose(fast.signals[name], v, rtol=0, atol=1e-6, equal_nan=True), name
+
+
+# ---------------------------------------------------------------- stale gyro samples (active FTC step 10)
+
+def test_link_bank_age_is_the_steps_since_the_held_sample_was_sent():
+    bank = LinkBank(("p", "q", "r"), 40, DT)
+    n = bank.n  # the 41 step times of a 40-step run
+    v = np.where(np.arange(n) >= 10, 0.25, 0.0)  # delay 0.25 s = 30 steps from step 10
+    bank.add("q", "delay", [1], v, np.random.default_rng(0), label="q delay")
+    ages = [bank.age_steps(k, 1) for k in range(n)]
+    assert ages[:10] == [0] * 10
+    # held: the sample of step 9 until the first delayed one arrives (step 40), then 30 steps old
+    assert ages[10:] == [min(k - 9, 30) for k in range(10, n)]
+    assert all(bank.age_steps(k, 0) == 0 for k in range(n))  # a column without links is always fresh
+
+
+@pytest.mark.jsbsim
+def test_sensor_model_reports_the_age_of_held_gyro_samples():
+    f = [{"channel": "q", "mode": "dropout", "shape": {"type": "step", "start_s": 0.5, "amplitude": 0.9}}]
+    sc = _scen(f, duration=1.5, noise={"q_dps": 0.3}, accel="filtered_gyro")
+    seen = []
+    from aftc_flight.flight import runner
+    from aftc_flight.flight.sensors import SensorModel
+
+    measure = SensorModel.measure
+
+    def spy(self, truth, t_s=None):
+        m = measure(self, truth, t_s)
+        seen.append((t_s, m.omega_age_s.copy(), m.omega_radps.copy()))
+        return m
+
+    try:
+        SensorModel.measure = spy
+        r = runner.run(sc, "ndi", engine="python")
+    finally:
+        SensorModel.measure = measure
+    assert r.status == "ok"
+    ages = np.array([a for _, a, _ in seen])
+    q = np.array([w[1] for _, _, w in seen])
+    assert np.all(ages[:, [0, 2]] == 0.0)
+    held = np.concatenate([[False], np.diff(q) == 0.0])  # noisy q repeats only when a sample is lost
+    assert np.array_equal(ages[:, 1] > 0.0, held)
+    # the age grows by one step per held sample
+    k = np.flatnonzero(held)
+    assert np.allclose(ages[k, 1] - ages[k - 1, 1], DT)
+
+
+@pytest.mark.jsbsim
+def test_active_ftc_holds_its_fdi_on_stale_q_and_flies_like_ndi(monkeypatch):
+    """90 % q-measurement dropout (10–30 s): the elevator channel's NNAS and analyzer updates are held
+    while q is stale (step 10 of aftc_flight.controllers.active_ftc): α RMSE 0.48° (NDI 0.44°, INDI
+    0.63°) and no false alarm; without it (stale_settle_s = 0) the held q reads as an elevator fault,
+    α 3.84° with 2 false alarms."""
+    import dataclasses
+
+    from aftc_flight.controllers.active_ftc import ActiveFTCController
+    from aftc_flight.controllers.defaults import DEFAULT_FDI
+    from aftc_flight.flight import runner
+    from aftc_flight.scenario.model import load_scenario
+
+    sc = load_scenario(ROOT / "scenarios" / "realistic" / "q_sensor_dropout.yaml")
+    on, ndi = runner.run(sc, "active-ftc"), runner.run(sc, "ndi")
+    a, n = on.metrics["tracking_rmse"]["alpha_deg"], ndi.metrics["tracking_rmse"]["alpha_deg"]
+    assert on.status == "ok" and a <= 1.25 * n, (a, n)
+    assert on.metrics["false_alarms"]["count"] == 0
+    build = runner.build_controller
+
+    def patched(name, *args, **kw):
+        c = build(name, *args, **kw)
+        return ActiveFTCController(c.model, c.allocator.config, c.dt_s,
+                                   fdi=dataclasses.replace(DEFAULT_FDI, stale_settle_s=0.0), actuator=c.actuator,
+                                   accel_filter=c.accel_filter, thresholds_rad=c.thresholds_rad,
+                                   persistence_s=c.persistence_s, clear_fraction=c.clear_fraction)
+
+    monkeypatch.setattr(runner, "build_controller", patched)
+    off = runner.run(sc, "active-ftc")
+    assert off.metrics["tracking_rmse"]["alpha_deg"] > 3.0 * a
