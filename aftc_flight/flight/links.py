@@ -39,6 +39,11 @@ Several link faults on one link act in list order (the output of the first is th
 second): the source indices compose, ``src = src₁[src₂]``. A ganged channel (``rudder``) is one command
 path to both surfaces: one draw per step drops both rudder commands together.
 
+The receiver knows how old what it holds is (a sensor bus stamps its samples): :meth:`LinkBank.age_steps`
+gives it, and the sensor model passes the gyro samples' ages to the controller
+(``Measured.omega_age_s``). A surface servo sends nothing back but its position, so a command link's
+age reaches no one.
+
 Everything data-independent is precomputed: per link, the index of the sent sample the receiver holds
 at each step (a pure function of the shapes and the draws), so the per-step work is one history write
 and one indexed read per faulted link.
