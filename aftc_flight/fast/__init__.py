@@ -17,10 +17,13 @@ ndi_kernel     two-loop NDI (4.24-4.27): ``ndi_step``, ``pack_ndi``, ``CompiledN
 fdi_kernel     NNAS bank (3.3-3.26, EKF 3.10-3.12), detector, fault analyzer (Algorithm 1), sync filter
 ftc_kernel     active FTC (4.20, 4.29 and the monitors): ``active_ftc_step``, ``pack_active_ftc``,
                ``CompiledActiveFTC``
+indi_kernel    INDI (Sieberling et al. 2010; the NDI's outer loop): ``indi_step``, ``pack_indi``,
+               ``CompiledINDI``
 sensor_kernel  truth, sensor model and sensor faults; plan_kernel: the guidance plan
 loop_kernel    the step kernels; loop: ``covers`` and ``run`` (the runner's contract)
 
 Numba's on-disk cache (``__pycache__/*.nbi, *.nbc``) is keyed on each function's own file: after
 editing a kernel module, delete the cache files of the modules that call it (``ftc_kernel`` guards
-itself with a checksum of its sources and refuses stale code with a one-line error).
+itself with a checksum of its sources and refuses stale code with a one-line error; ``loop_kernel``
+inlines ``indi_kernel`` and ``ndi_kernel`` without such a guard).
 """

@@ -38,10 +38,11 @@ stopping step, the rest the sink's 50 Hz inbound reads; the loop with the sink a
 ``--mavlink``): the default stays 1, exact, for ≈ 11 % of the loop; a whole 40 s run with the
 MavlinkSink takes ≈ 25-27 µs/step here against ≈ 194 µs/step in the reference loop.
 
-Controllers: ``ndi`` runs :func:`~aftc_flight.fast.ndi_kernel.ndi_step` inside the step kernel;
-``active-ftc`` runs the active-FTC kernel when :mod:`aftc_flight.fast.ftc_kernel` provides it; any other
-controller (or ``python_controller=True``) runs its Python class between two compiled halves of the
-step (exact, but only the loop's own parts are faster).
+Controllers: ``ndi`` runs :func:`~aftc_flight.fast.ndi_kernel.ndi_step` inside the step kernel,
+``indi`` :func:`~aftc_flight.fast.indi_kernel.indi_step`; ``active-ftc`` runs the active-FTC kernel when
+:mod:`aftc_flight.fast.ftc_kernel` provides it; any other controller (``adaptive-ftc``, or any with
+``python_controller=True``) runs its Python class between two compiled halves of the step (exact, but
+only the loop's own parts are faster).
 """
 
 from __future__ import annotations
@@ -64,7 +65,7 @@ ENGINE = "compiled"
 #: only the controller's Events did)
 FAULT_EVENTS_TO_SINKS = True
 #: controllers whose control law runs inside the step kernel
-COMPILED_CONTROLLERS = ("ndi", "active-ftc")
+COMPILED_CONTROLLERS = ("ndi", "active-ftc", "indi")
 
 
 def stock_controller(ctrl, name: str) -> bool:
@@ -72,9 +73,10 @@ def stock_controller(ctrl, name: str) -> bool:
     replaced (a monkeypatched method or a wrapper object is flown by its Python ``step``, never by
     a kernel that would ignore the change)."""
     from ..controllers.active_ftc import ActiveFTCController
+    from ..controllers.indi import INDIController
     from ..controllers.ndi import NDIController
 
-    cls = {"ndi": NDIController, "active-ftc": ActiveFTCController}.get(name)
+    cls = {"ndi": NDIController, "active-ftc": ActiveFTCController, "indi": INDIController}.get(name)
     if cls is None or type(ctrl) is not cls:
         return False
     for klass in cls.__mro__:
@@ -288,7 +290,7 @@ def run(scenario, controller: str, *, seed: int | None = None, sinks: Sequence =
     if python_controller or controller not in COMPILED_CONTROLLERS or (controller == "active-ftc" and ftc is None):
         kind = 0
     else:
-        kind = 1 if controller == "ndi" else 2
+        kind = {"ndi": 1, "active-ftc": 2, "indi": 3}[controller]
     # -- set-up: the reference runner's own --
     try:
         io, model, data, u_min, u_max, rate, sensors, ctrl, injector = R.set_up_run(scenario, controller, seed,
@@ -352,6 +354,9 @@ def run(scenario, controller: str, *, seed: int | None = None, sinks: Sequence =
     elif kind == 2:
         ctrl_parts, ftc_events = ftc_loop_parts(ftc, ctrl)
         parts.update(ctrl_parts)
+    elif kind == 3:
+        from .indi_kernel import pack_indi
+        parts["c0"], parts["c1"], parts["c2"], parts["c3"] = pack_indi(ctrl)
     w = K.build_workspace(parts)
 
     def views(w):
@@ -392,7 +397,7 @@ def run(scenario, controller: str, *, seed: int | None = None, sinks: Sequence =
     c0, c1, c2, c3, c4, c5 = cmd_set
     thr_set = plant.node("fcs/throttle-cmd-norm").set_double_value
     fdm_run = io.fdm.run
-    step_kernel = K.step_ndi if kind == 1 else (K.step_ftc if kind == 2 else None)
+    step_kernel = {1: K.step_ndi, 2: K.step_ftc, 3: K.step_indi}.get(kind)
     pre = K.step_python_pre
     post = K.step_python_post
     t_grid = np.arange(n_steps + 1) * dt

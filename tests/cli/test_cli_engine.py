@@ -68,10 +68,14 @@ def test_yf22_runner_engine_choice_and_fallback_reason(monkeypatch):
 
     # a controller without a kernel flies its Python class inside the compiled loop, same numbers
     sink = Meta()
-    res = runner.run(sc, "indi", sinks=[sink])
-    ref = runner.run(sc, "indi", engine="python")
+    res = runner.run(sc, "adaptive-ftc", sinks=[sink])
+    ref = runner.run(sc, "adaptive-ftc", engine="python")
     assert res.engine == "compiled" and sink.meta.extra["controller_engine"] == "python"
     assert all(np.array_equal(res.signals[k], ref.signals[k], equal_nan=True) for k in ref.signals)
+    # INDI has its kernel
+    sink = Meta()
+    res = runner.run(sc, "indi", sinks=[sink])
+    assert res.engine == "compiled" and sink.meta.extra["controller_engine"] == "kernel"
     # a replaced reference piece the compiled loop re-implements: the reference flies, and says why
     original = SensorModel.measure
     monkeypatch.setattr(SensorModel, "measure", lambda self, *a, **k: original(self, *a, **k))

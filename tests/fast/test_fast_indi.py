@@ -1,0 +1,104 @@
+"""The compiled INDI (aftc_flight.fast.indi_kernel) against the Python INDIController.
+
+Closed loop through the compiled loop against the reference runner on the cases that exercise each
+branch: ideal angular accelerations (paper, no synchronized filter), the filtered gyro (realistic,
+synchronized filter on u0), a rudder at its stop (a saturated channel: the redistributing solver), and
+a step-by-step drop-in (CompiledINDI) on random states.
+"""
+
+from __future__ import annotations
+
+import inspect
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from aftc_flight.fast import loop
+from aftc_flight.fast.indi_kernel import CompiledINDI, pack_indi
+from aftc_flight.flight import runner
+from aftc_flight.scenario.model import load_scenario
+
+ROOT = Path(__file__).resolve().parents[2]
+pytestmark = pytest.mark.jsbsim
+_REF_KW = {"engine": "python"} if "engine" in inspect.signature(runner.run).parameters else {}
+
+
+def _sc(rel: str, duration_s: float):
+    sc = load_scenario(ROOT / "scenarios" / rel)
+    return sc.model_copy(update={"duration_s": duration_s})
+
+
+@pytest.mark.parametrize("rel,duration_s", [("paper/rudder_triangle.yaml", 14.0),
+                                            ("realistic/aileron_bias_step.yaml", 14.0),
+                                            ("realistic/rudder_hardover_stop.yaml", 16.0)])
+def test_compiled_indi_flies_the_reference_flight(rel, duration_s):
+    sc = _sc(rel, duration_s)
+    assert loop.covers(sc, "indi") is None
+    ref = runner.run(sc, "indi", **_REF_KW)
+    fast = loop.run(sc, "indi")
+    assert fast.engine == "compiled" and ref.engine == "python"
+    assert (fast.status, fast.status_time_s) == (ref.status, ref.status_time_s)
+    worst = max(float(np.max(np.abs(fast.signals[k] - ref.signals[k]))) for k in ref.signals)
+    assert worst <= 1e-6, worst
+    assert fast.metrics["tracking_rmse"] == pytest.approx(ref.metrics["tracking_rmse"], rel=1e-9)
+    if "hardover_stop" in rel:  # the saturated (redistributing) path was flown
+        assert np.max(np.abs(ref.signals["surf_cmd_rudder_right_deg"])) == pytest.approx(30.0)
+
+
+def test_runner_flies_indi_in_its_kernel():
+    sc = _sc("realistic/aileron_bias_step.yaml", 2.0)
+    r = runner.run(sc, "indi")
+    assert r.engine == "compiled"
+
+
+def test_drop_in_matches_the_python_controller_step_by_step():
+    from aftc_flight.controllers.indi import INDIController
+    from aftc_flight.flight.runner import set_up_run
+
+    sc = _sc("realistic/aileron_bias_step.yaml", 1.0)
+    dt = float(sc.dt_s)
+    _, _, _, _, _, _, sensors, ref, _ = set_up_run(sc, "indi", 1, dt, 120)
+    assert isinstance(ref, INDIController)
+    from aftc_flight.controllers.interface import FlightCommand, Measured
+
+    rng = np.random.default_rng(3)
+    trim = np.array([0.0, 0.0, -0.026, -0.026, 0.0, 0.0])
+
+    def meas(t):
+        return Measured(t_s=t, omega_radps=rng.normal(0, 0.2, 3), omega_dot_radps2=rng.normal(0, 2.0, 3),
+                        x_out_rad=np.array([rng.normal(0, 0.03), 0.045 + rng.normal(0, 0.02), rng.normal(0, 0.3)]),
+                        phi_rad=rng.normal(0, 0.3), theta_rad=0.05, psi_rad=0.0, gamma_rad=0.0,
+                        vt_mps=41.0 + rng.normal(0, 1), alt_m=300.0, qbar_pa=1000.0,
+                        surf_pos_rad=rng.normal(0, 0.05, 6), throttle=0.4)
+
+    m0 = meas(0.0)
+    ref.reset(m0, trim, 0.4)
+    comp = CompiledINDI(ref)
+    # a second reference in the same state, stepped alongside
+    ref2 = INDIController(ref.model, ref.allocator.config, dt, accel_filter=ref.accel_filter,
+                          actuator=ref._actuator)
+    ref2.reset(m0, trim, 0.4)
+    for k in range(1, 300):
+        m = meas(k * dt)
+        big = 40.0 if k % 7 == 0 else 1.0  # saturating demands now and then
+        cmd = FlightCommand(x_out_cmd_rad=rng.normal(0, 0.1, 3) * big, x_out_cmd_dot_radps=rng.normal(0, 0.1, 3),
+                            vt_cmd_mps=41.0)
+        a, b = ref2.step(m, cmd), comp.step(m, cmd)
+        np.testing.assert_allclose(b.surf_cmd_rad, a.surf_cmd_rad, rtol=0, atol=1e-12)
+        assert b.throttle_cmd == pytest.approx(a.throttle_cmd, abs=1e-12)
+        for key in ("p_cmd_dps", "q_cmd_dps", "r_cmd_dps"):
+            assert b.diagnostics[key] == pytest.approx(a.diagnostics[key], abs=1e-9)
+
+
+def test_pack_refuses_what_it_does_not_cover():
+    from aftc_flight.controllers.indi import INDIController
+    from aftc_flight.flight.runner import set_up_run
+
+    sc = _sc("realistic/aileron_bias_step.yaml", 1.0)
+    _, _, _, _, _, _, _, ndi, _ = set_up_run(sc, "ndi", 1, float(sc.dt_s), 120)
+    with pytest.raises(TypeError, match="INDIController"):
+        pack_indi(ndi)
+    fresh = INDIController(ndi.model, ndi.allocator.config, float(sc.dt_s))
+    with pytest.raises(ValueError, match="not been reset"):
+        pack_indi(fresh)
