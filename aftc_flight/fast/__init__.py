@@ -19,11 +19,12 @@ ftc_kernel     active FTC (4.20, 4.29 and the monitors): ``active_ftc_step``, ``
                ``CompiledActiveFTC``
 indi_kernel    INDI (Sieberling et al. 2010; the NDI's outer loop): ``indi_step``, ``pack_indi``,
                ``CompiledINDI``
+adaptive_kernel adaptive FTC (RBF compensator of ref. [178]): ``adaptive_step``, ``pack_adaptive``
 sensor_kernel  truth, sensor model and sensor faults; plan_kernel: the guidance plan
 loop_kernel    the step kernels; loop: ``covers`` and ``run`` (the runner's contract)
 
 Numba's on-disk cache (``__pycache__/*.nbi, *.nbc``) is keyed on each function's own file: after
 editing a kernel module, delete the cache files of the modules that call it (``ftc_kernel`` guards
 itself with a checksum of its sources and refuses stale code with a one-line error; ``loop_kernel``
-inlines ``indi_kernel`` and ``ndi_kernel`` without such a guard).
+inlines ``indi_kernel``, ``adaptive_kernel`` and ``ndi_kernel`` without such a guard).
 """

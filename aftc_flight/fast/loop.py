@@ -39,8 +39,9 @@ stopping step, the rest the sink's 50 Hz inbound reads; the loop with the sink a
 MavlinkSink takes ≈ 25-27 µs/step here against ≈ 194 µs/step in the reference loop.
 
 Controllers: ``ndi`` runs :func:`~aftc_flight.fast.ndi_kernel.ndi_step` inside the step kernel,
-``indi`` :func:`~aftc_flight.fast.indi_kernel.indi_step`; ``active-ftc`` runs the active-FTC kernel when
-:mod:`aftc_flight.fast.ftc_kernel` provides it; any other controller (``adaptive-ftc``, or any with
+``indi`` :func:`~aftc_flight.fast.indi_kernel.indi_step`, ``adaptive-ftc``
+:func:`~aftc_flight.fast.adaptive_kernel.adaptive_step`; ``active-ftc`` runs the active-FTC kernel when
+:mod:`aftc_flight.fast.ftc_kernel` provides it; any other controller (a replaced or wrapped class, or
 ``python_controller=True``) runs its Python class between two compiled halves of the step (exact, but
 only the loop's own parts are faster).
 """
@@ -65,7 +66,7 @@ ENGINE = "compiled"
 #: only the controller's Events did)
 FAULT_EVENTS_TO_SINKS = True
 #: controllers whose control law runs inside the step kernel
-COMPILED_CONTROLLERS = ("ndi", "active-ftc", "indi")
+COMPILED_CONTROLLERS = ("ndi", "active-ftc", "indi", "adaptive-ftc")
 
 
 def stock_controller(ctrl, name: str) -> bool:
@@ -73,10 +74,12 @@ def stock_controller(ctrl, name: str) -> bool:
     replaced (a monkeypatched method or a wrapper object is flown by its Python ``step``, never by
     a kernel that would ignore the change)."""
     from ..controllers.active_ftc import ActiveFTCController
+    from ..controllers.adaptive import AdaptiveFTCController
     from ..controllers.indi import INDIController
     from ..controllers.ndi import NDIController
 
-    cls = {"ndi": NDIController, "active-ftc": ActiveFTCController, "indi": INDIController}.get(name)
+    cls = {"ndi": NDIController, "active-ftc": ActiveFTCController, "indi": INDIController,
+           "adaptive-ftc": AdaptiveFTCController}.get(name)
     if cls is None or type(ctrl) is not cls:
         return False
     for klass in cls.__mro__:
@@ -290,7 +293,7 @@ def run(scenario, controller: str, *, seed: int | None = None, sinks: Sequence =
     if python_controller or controller not in COMPILED_CONTROLLERS or (controller == "active-ftc" and ftc is None):
         kind = 0
     else:
-        kind = {"ndi": 1, "active-ftc": 2, "indi": 3}[controller]
+        kind = {"ndi": 1, "active-ftc": 2, "indi": 3, "adaptive-ftc": 4}[controller]
     # -- set-up: the reference runner's own --
     try:
         io, model, data, u_min, u_max, rate, sensors, ctrl, injector = R.set_up_run(scenario, controller, seed,
@@ -357,6 +360,9 @@ def run(scenario, controller: str, *, seed: int | None = None, sinks: Sequence =
     elif kind == 3:
         from .indi_kernel import pack_indi
         parts["c0"], parts["c1"], parts["c2"], parts["c3"] = pack_indi(ctrl)
+    elif kind == 4:
+        from .adaptive_kernel import pack_adaptive
+        parts["c0"], parts["c1"], parts["c2"], parts["c3"] = pack_adaptive(ctrl)
     w = K.build_workspace(parts)
 
     def views(w):
@@ -397,7 +403,7 @@ def run(scenario, controller: str, *, seed: int | None = None, sinks: Sequence =
     c0, c1, c2, c3, c4, c5 = cmd_set
     thr_set = plant.node("fcs/throttle-cmd-norm").set_double_value
     fdm_run = io.fdm.run
-    step_kernel = {1: K.step_ndi, 2: K.step_ftc, 3: K.step_indi}.get(kind)
+    step_kernel = {1: K.step_ndi, 2: K.step_ftc, 3: K.step_indi, 4: K.step_adaptive}.get(kind)
     pre = K.step_python_pre
     post = K.step_python_post
     t_grid = np.arange(n_steps + 1) * dt

@@ -531,6 +531,20 @@ def step_ndi(k, ok, w):
 
 from .ftc_kernel import F_ANY, F_ERROR, active_ftc_step  # noqa: E402
 from .indi_kernel import indi_step  # noqa: E402
+from .adaptive_kernel import adaptive_step  # noqa: E402
+
+
+@numba.njit(cache=True)
+def step_adaptive(k, ok, w):
+    """One whole frame with the adaptive-FTC kernel (:func:`~aftc_flight.fast.adaptive_kernel.adaptive_step`:
+    NDI with the RBF compensator of ref. [178]); workspace parts ``c0..c3`` = ``Pn, Sn, Pa, Sa``.
+    Recorded like NDI (rate commands, no FDI)."""
+    code = _pre(k, ok, w)
+    if code != 0:
+        return code
+    adaptive_step(part(w, H_C0), part(w, H_C1), part(w, H_C2), part(w, H_C3), part(w, H_MEAS),
+                  part(w, H_CMD), part(w, H_OUT))
+    return _post(k, 1, w)
 
 
 @numba.njit(cache=True)

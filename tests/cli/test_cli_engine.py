@@ -66,16 +66,19 @@ def test_yf22_runner_engine_choice_and_fallback_reason(monkeypatch):
         def finish(self, res):
             pass
 
-    # a controller without a kernel flies its Python class inside the compiled loop, same numbers
+    # every shipped controller has its kernel
+    for name in ("indi", "adaptive-ftc"):
+        sink = Meta()
+        res = runner.run(sc, name, sinks=[sink])
+        assert res.engine == "compiled" and sink.meta.extra["controller_engine"] == "kernel"
+    # a wrapped controller flies its Python class inside the compiled loop, same numbers
+    from aftc_flight.fast import loop as fast_loop
+
     sink = Meta()
-    res = runner.run(sc, "adaptive-ftc", sinks=[sink])
+    res = fast_loop.run(sc, "adaptive-ftc", sinks=[sink], python_controller=True)
     ref = runner.run(sc, "adaptive-ftc", engine="python")
     assert res.engine == "compiled" and sink.meta.extra["controller_engine"] == "python"
     assert all(np.array_equal(res.signals[k], ref.signals[k], equal_nan=True) for k in ref.signals)
-    # INDI has its kernel
-    sink = Meta()
-    res = runner.run(sc, "indi", sinks=[sink])
-    assert res.engine == "compiled" and sink.meta.extra["controller_engine"] == "kernel"
     # a replaced reference piece the compiled loop re-implements: the reference flies, and says why
     original = SensorModel.measure
     monkeypatch.setattr(SensorModel, "measure", lambda self, *a, **k: original(self, *a, **k))

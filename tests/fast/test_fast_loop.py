@@ -283,9 +283,7 @@ def test_noise_block_is_the_sequential_stream():
 def test_covers_reasons():
     sc = _sc("paper/aileron_triangle.yaml", 1.0)
     assert loop.covers(sc, "ndi") is None
-    assert loop.covers(sc, "indi") is None
-    assert loop.covers(sc, "adaptive-ftc") == "controller adaptive-ftc has no compiled kernel"
-    assert loop.covers(sc, "adaptive-ftc", python_controller=True) is None
+    assert loop.covers(sc, "indi") is None and loop.covers(sc, "adaptive-ftc") is None
     assert "unknown controller" in loop.covers(sc, "pid")
 
     class Poller:
@@ -411,8 +409,7 @@ def test_a_replaced_controller_method_is_flown_by_python_not_by_the_kernel(monke
 @pytest.mark.parametrize("controller", ["indi", "adaptive-ftc"])
 def test_python_controllers_between_the_compiled_halves_equal_reference(controller):
     sc = _sc("realistic/aileron_bias_step.yaml", 12.5)  # noise, gusts, filtered gyro, a fault at 12 s
-    assert loop.covers(sc, controller) == (None if controller == "indi"
-                                           else f"controller {controller} has no compiled kernel")
+    assert loop.covers(sc, controller) is None  # both have kernels; python_controller flies the class
     sink = _Capture()
     ref = _ref(sc, controller, seed=5)
     fast = loop.run(sc, controller, seed=5, sinks=[sink], python_controller=True)
