@@ -3,7 +3,7 @@ r"""Compiled adaptive FTC (the seed's comparison [178], as reconstructed in
 
 The Python :class:`~aftc_flight.controllers.adaptive.AdaptiveFTCController` is the reference;
 :func:`adaptive_step` performs the same operations in the same order (equivalence:
-``tests/fast/test_fast_adaptive.py``; to rounding: the RBF features go through numba's ``exp``, not
+``tests/fast/test_fast_baselines.py``; to rounding: the RBF features go through numba's ``exp``, not
 numpy's, which can differ in the last bit):
 
 .. math::

@@ -1,7 +1,7 @@
 r"""Compiled INDI (incremental NDI inner loop, Sieberling, Chu & Mulder 2010) on flat arrays.
 
 The Python :class:`aftc_flight.controllers.indi.INDIController` is the reference; :func:`indi_step`
-performs the same operations in the same order (equivalence: ``tests/fast/test_fast_indi.py``):
+performs the same operations in the same order (equivalence: ``tests/fast/test_fast_baselines.py``):
 
 .. math:: \nu = g_{in}\,v_0 + (\dot\omega_d - \dot\omega_0),\qquad v = g_{in}^{-1}\nu
           \ (\text{redistributed within the channel limits when one saturates}),\qquad u = \mathrm{clip}(Tv)

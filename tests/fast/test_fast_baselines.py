@@ -1,4 +1,5 @@
-"""The compiled INDI (aftc_flight.fast.indi_kernel) against the Python INDIController.
+"""The compiled INDI and adaptive FTC (aftc_flight.fast.indi_kernel, adaptive_kernel) against their
+Python classes.
 
 Closed loop through the compiled loop against the reference runner on the cases that exercise each
 branch: ideal angular accelerations (paper, no synchronized filter), the filtered gyro (realistic,
@@ -15,6 +16,7 @@ import numpy as np
 import pytest
 
 from aftc_flight.fast import loop
+from aftc_flight.fast.adaptive_kernel import pack_adaptive
 from aftc_flight.fast.indi_kernel import CompiledINDI, pack_indi
 from aftc_flight.flight import runner
 from aftc_flight.scenario.model import load_scenario
@@ -29,19 +31,24 @@ def _sc(rel: str, duration_s: float):
     return sc.model_copy(update={"duration_s": duration_s})
 
 
-@pytest.mark.parametrize("rel,duration_s", [("paper/rudder_triangle.yaml", 14.0),
-                                            ("realistic/aileron_bias_step.yaml", 14.0),
-                                            ("realistic/rudder_hardover_stop.yaml", 16.0)])
-def test_compiled_indi_flies_the_reference_flight(rel, duration_s):
+@pytest.mark.parametrize("controller,rel,duration_s", [
+    ("indi", "paper/rudder_triangle.yaml", 14.0),          # ideal accelerations: no sync filter
+    ("indi", "realistic/aileron_bias_step.yaml", 14.0),    # filtered gyro: sync filter on u0
+    ("indi", "realistic/rudder_hardover_stop.yaml", 16.0),  # a saturated channel: the redistribution
+    ("adaptive-ftc", "paper/aileron_triangle.yaml", 20.0),  # the alarm is raised, the weights adapt
+    ("adaptive-ftc", "realistic/rudder_hardover.yaml", 16.0)])
+def test_compiled_baselines_fly_the_reference_flight(controller, rel, duration_s):
+    """INDI and the adaptive FTC through their kernels against the reference runner, to 1e-6 in record
+    units (the adaptive FTC's RBF exp is numba's: numpy's can differ in the last bit)."""
     sc = _sc(rel, duration_s)
-    assert loop.covers(sc, "indi") is None
-    ref = runner.run(sc, "indi", **_REF_KW)
-    fast = loop.run(sc, "indi")
+    assert loop.covers(sc, controller) is None
+    ref = runner.run(sc, controller, **_REF_KW)
+    fast = runner.run(sc, controller)
     assert fast.engine == "compiled" and ref.engine == "python"
     assert (fast.status, fast.status_time_s) == (ref.status, ref.status_time_s)
     worst = max(float(np.max(np.abs(fast.signals[k] - ref.signals[k]))) for k in ref.signals)
     assert worst <= 1e-6, worst
-    assert fast.metrics["tracking_rmse"] == pytest.approx(ref.metrics["tracking_rmse"], rel=1e-9)
+    assert fast.metrics["tracking_rmse"] == pytest.approx(ref.metrics["tracking_rmse"], rel=1e-7)
     if "hardover_stop" in rel:  # the saturated (redistributing) path was flown
         assert np.max(np.abs(ref.signals["surf_cmd_rudder_right_deg"])) == pytest.approx(30.0)
 
@@ -102,3 +109,31 @@ def test_pack_refuses_what_it_does_not_cover():
     fresh = INDIController(ndi.model, ndi.allocator.config, float(sc.dt_s))
     with pytest.raises(ValueError, match="not been reset"):
         pack_indi(fresh)
+
+
+def test_the_alarm_and_the_weights_are_those_of_the_reference():
+    """After a paper flight with the fault, the kernel's alarm has latched and its weights equal the
+    reference controller's (the weights are the adaptive law's whole state)."""
+    from aftc_flight.flight.runner import set_up_run
+
+    sc = _sc("paper/aileron_triangle.yaml", 16.0)
+    captured = {}
+    build = runner.build_controller
+
+    def keep(name, *a, **k):
+        c = build(name, *a, **k)
+        captured["ctrl"] = c
+        return c
+
+    try:
+        runner.build_controller = keep
+        runner.run(sc, "adaptive-ftc", **_REF_KW)
+    finally:
+        runner.build_controller = build
+    ref = captured["ctrl"]
+    assert ref.alarm and np.any(ref.w != 0.0)
+    _, _, pa, sa = pack_adaptive(ref)
+    assert sa[1] == 1.0 and np.array_equal(sa[2:2 + ref.w.size], ref.w.ravel())
+    with pytest.raises(TypeError, match="AdaptiveFTCController"):
+        _, _, _, _, _, _, _, ndi, _ = set_up_run(sc, "ndi", 1, float(sc.dt_s), 10)
+        pack_adaptive(ndi)
