@@ -107,7 +107,21 @@ Per step, for the seed's three channels c ∈ {aileron, elevator, rudder} (δa, 
     filtered derivative (second order, 40 rad/s, ζ 0.7: 4/(ζω) = 0.14 s). The estimate, its
     compensation and the alarms keep their held values; the recorded residual is the computed one. A
     command link carries no such stamp back: a dropped or delayed surface command is invisible to the
-    loop except through the surface position (step 6).
+    loop except through the surface position (step 6, and step 11 for a delay).
+11. **Command-path delay identification** (departure from the seed, which assumes the actuator model
+    (4.30) is right; ``FDISettings.delay_*``, :meth:`ActiveFTCController._delay_identify`). A transport
+    delay between the controller and a servo (a link fault) makes the surface sit where the onboard
+    actuator model's output was :math:`n` frames earlier; the residual (4.20) then reads the lag as an
+    actuator fault and the compensation (4.29), acting on a command that arrives late, destabilises
+    the loop (measured: 50 ms on the rudders, β 5.1° vs NDI's 0.88°). Per surface, at the start of each
+    step, the lag :math:`n \le` ``delay_max_s`` that best lines up the surface position's
+    frame-to-frame changes with the model's is identified over ``delay_window_s``; when it explains
+    the mismatch (``delay_ratio``) and there is one (``delay_min_rate_radps``), the modelled positions of
+    that many frames ago replace the model's current ones for the residual, the position, gain and
+    analyzer monitors (Event ``detection``: "command path delayed by ... s"; ``clear`` when it goes).
+    Frame-to-frame changes make a bias, a ramp, a stuck or floating surface shift every lag alike, so
+    only a delay is identified (no shipped case other than the delay changes). The compensation's
+    actuator lead is not lengthened (a 0.2 s lead would be a high-frequency gain of 6).
 """
 
 from __future__ import annotations
@@ -213,6 +227,19 @@ class ActiveFTCController(NDIController):
         self._readmit_frames = int(round(self.fdi.readmit_s / self.dt_s))
         self._stale_frames = int(round(self.fdi.stale_settle_s / self.dt_s))
         self._stale = [0, 0, 0]  # frames left in the stale window per gyro (p, q, r), step 10
+        # step 11: command-path delay identification (ring buffers of the modelled positions)
+        nd = int(round(self.fdi.delay_max_s / self.dt_s)) + 1 if self.fdi.delay_max_s > 0 else 0
+        self._dly_rows = nd
+        if nd:
+            u0a = np.asarray(u0, dtype=float)
+            self._dly_hm = np.tile(u0a, (nd, 1))
+            self._dly_hn = np.tile(u0a, (nd, 1))
+            self._dly_e = np.zeros((nd, n))
+            self._dly_i = 0
+            self._dly_pprev = None
+            self._dly_w = 1.0 - self.dt_s / self.fdi.delay_window_s
+            self._dly_min_ms = (self.fdi.delay_min_rate_radps * self.dt_s) ** 2
+        self.delay_frames = [0] * n  # identified extra command-path delay per surface (frames)
         # multiplicative (gain) form of the fault estimate, step 7
         self._t_pinv = np.linalg.pinv(self.allocator.ganging)
         self._sxy = [0.0] * 3
@@ -239,8 +266,55 @@ class ActiveFTCController(NDIController):
         ev, self.events = self.events, []
         return ev
 
+    def _delay_identify(self, t_s: float, m: Measured) -> None:
+        r"""Step 11: identify a command-path transport delay per surface from the position feedback.
+
+        The onboard actuator model (4.30) is time-invariant, so a surface whose command arrives
+        :math:`n` frames late sits where the model's output was :math:`n` frames ago. With
+        :math:`d_{n,j}(k) = \Delta\delta_{j,meas}(k) - \Delta u_{m,j}(k-n)` (frame-to-frame changes:
+        a bias, a ramp or a stuck surface shifts every candidate alike, only a delay lines one up),
+        :math:`E_{n,j} \leftarrow w E_{n,j} + d_{n,j}^2` over ``delay_window_s``; the delay is
+        :math:`\hat n_j = \arg\min_n E_{n,j}` when :math:`E_{\hat n_j,j}` < ``delay_ratio`` ·
+        :math:`E_{0,j}` and the no-delay mismatch :math:`E_{0,j}(1-w)` is at least
+        ``delay_min_rate_radps`` (RMS, per frame), else 0. For the rest of the step the modelled
+        positions (command sent and nominal) are those of :math:`\hat n_j` frames ago.
+        """
+        nd = self._dly_rows
+        hm, hn, e = self._dly_hm, self._dly_hn, self._dly_e
+        i = (self._dly_i + 1) % nd
+        self._dly_i = i
+        hm[i] = self._u_model
+        hn[i] = self._u_nom_model
+        pos = np.asarray(m.surf_pos_rad, dtype=float)
+        if self._dly_pprev is None:
+            self._dly_pprev = pos.copy()
+        idx = (i - np.arange(nd)) % nd  # row of step k - n
+        idx1 = (idx - 1) % nd
+        d = (pos - self._dly_pprev)[None, :] - (hm[idx] - hm[idx1])
+        self._dly_pprev = pos.copy()
+        e *= self._dly_w
+        e += d * d
+        cols = np.arange(e.shape[1])
+        best = np.argmin(e, axis=0)  # e[n, j]: lag n; candidate per surface (numpy: the first minimum)
+        e0 = e[0]
+        ok = (e[best, cols] < self.fdi.delay_ratio * e0) & (e0 * (1.0 - self._dly_w) > self._dly_min_ms)
+        nhat = np.where(ok, best, 0)
+        surf = self.allocator.config.surfaces
+        for j, (old, new) in enumerate(zip(self.delay_frames, nhat.tolist())):
+            if (old == 0) != (new == 0):
+                c = self.channels[self._surf_ch[j]] if self._surf_ch[j] >= 0 else surf[j]
+                self.events.append(Event(t_s, "detection", f"{surf[j]} command path delayed by "
+                                         f"{new * self.dt_s:.3f} s (position feedback)", c, "warning")
+                                   if new else Event(t_s, "clear", f"{surf[j]} command path delay cleared", c))
+        self.delay_frames = nhat.tolist()
+        if nhat.any():
+            self._u_model = hm[idx[nhat], cols]
+            self._u_nom_model = hn[idx[nhat], cols]
+
     def step(self, m: Measured, cmd: FlightCommand) -> ControlOutput:
         t_s = m.t_s
+        if self._dly_rows:
+            self._delay_identify(t_s, m)
         wc = self.rate_command(m, cmd)
         f_in, b = self.model.inner(m)
         g_in = b @ self.allocator.ganging

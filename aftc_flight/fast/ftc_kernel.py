@@ -57,7 +57,11 @@ Parameter array ``Pf`` (:data:`N_PF`, read only)
 ``PF_READMIT_RAD`` 121     band of the filtered position residual for re-admission (rad)
 ``PF_READMIT_MAX`` 122     re-admissions allowed per surface
 ``PF_STALE_N``     123     frames a stale gyro sample keeps its channels' updates held (0: off, step 10)
-``PF_ACT``         124     actuator-model parameters (``N_PACT(6)`` = 19, :mod:`.ndi_kernel`)
+``PF_DLY_ROWS``    124     rows of the delay identification (delay_max_s/dt + 1; 0: off, step 11)
+``PF_DLY_W``       125     its forgetting factor w = 1 - dt/delay_window_s
+``PF_DLY_RATIO``   126     ``delay_ratio``
+``PF_DLY_MIN_MS``  127     (delay_min_rate_radps · dt)²
+``PF_ACT``         128     actuator-model parameters (``N_PACT(6)`` = 19, :mod:`.ndi_kernel`)
 =================  ======  ===================================================================
 
 State array ``Sf`` (:data:`N_SF_BASE` + 2 × ``Pf[PF_SACT_LEN]``, updated in place)
@@ -95,6 +99,10 @@ State array ``Sf`` (:data:`N_SF_BASE` + 2 × ``Pf[PF_SACT_LEN]``, updated in pla
 ``SF_TMP``             221     scratch of one step (``N_TMP`` = 168; no meaning between steps)
 ``SF_ACT_CMD``         389     actuator model of the command sent
 ``SF_ACT_NOM``         389+L   actuator model of the nominal command (L = ``Pf[PF_SACT_LEN]``)
+``SF_ACT_CMD + 2L``    ...     delay identification (step 11), R = ``Pf[PF_DLY_ROWS]`` rows: ring index,
+                               primed flag, previous positions (6), identified delay per surface (6),
+                               ring of modelled positions for the command sent (R×6) and the nominal
+                               (R×6), accumulated mismatch per lag (R×6)
 =====================  ======  ==============================================================
 
 Flags ``flags`` (:data:`N_FLAGS`, written every step; 0/1 flags and the values the messages print)
@@ -121,6 +129,8 @@ Flags ``flags`` (:data:`N_FLAGS`, written every step; 0/1 flags and the values t
 ``F_ERROR_CH``     49      channel of that error
 ``F_ERROR_VAL``    50      the offending value (NNAS: the residual)
 ``F_SURF_READMIT`` 51      surface j re-admitted: its re-admission count, else 0 (6)
+``F_DLY_ON``       57      surface j's command-path delay identified: its frames, else 0 (6)
+``F_DLY_OFF``      63      surface j's command-path delay cleared: 1, else 0 (6)
 =================  ======  ===================================================================
 
 Stale-cache guard
@@ -213,7 +223,11 @@ PF_READMIT_N = 120
 PF_READMIT_RAD = 121
 PF_READMIT_MAX = 122
 PF_STALE_N = 123
-PF_ACT = 124
+PF_DLY_ROWS = 124
+PF_DLY_W = 125
+PF_DLY_RATIO = 126
+PF_DLY_MIN_MS = 127
+PF_ACT = 128
 N_PF = PF_ACT + nk.N_PACT(N_SURF)
 
 SF_NNAS = 0
@@ -308,7 +322,11 @@ F_ERROR = 48
 F_ERROR_CH = 49
 F_ERROR_VAL = 50
 F_SURF_READMIT = 51
-N_FLAGS = 57
+F_DLY_ON = 57
+F_DLY_OFF = 63
+N_FLAGS = 69
+# delay-identification block (offsets from its start, after the two actuator states)
+DL_I, DL_PRIMED, DL_PPREV, DL_HAT, DL_RING = 0, 1, 2, 8, 14
 
 AN_NONE, AN_NO_REALLOC, AN_DECLARED, AN_ALREADY = 0, 1, 2, 3
 ERR_NNAS, ERR_DETECTOR, ERR_COMPENSATE, ERR_SURF_DETECTOR, ERR_GAIN_DETECTOR, ERR_STALE = 1, 2, 3, 4, 5, 6
@@ -378,8 +396,14 @@ def pack_active_ftc(ctrl) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarra
     pf[PF_READMIT_RAD] = fdi.readmit_rad
     pf[PF_READMIT_MAX] = fdi.readmit_max
     pf[PF_STALE_N] = ctrl._stale_frames
+    nd = ctrl._dly_rows
+    pf[PF_DLY_ROWS] = nd
+    if nd:
+        pf[PF_DLY_W] = ctrl._dly_w
+        pf[PF_DLY_RATIO] = fdi.delay_ratio
+        pf[PF_DLY_MIN_MS] = ctrl._dly_min_ms
     pf[PF_ACT:PF_ACT + pa_act.shape[0]] = pa_act
-    sf = np.zeros(N_SF_BASE + 2 * lact)
+    sf = np.zeros(N_SF_BASE + 2 * lact + (DL_RING + 3 * nd * N_SURF if nd else 0))
     sf[SF_NNAS:SF_NNAS + 57] = s_nn
     sf[SF_DET:SF_DET + 9] = s_det
     sf[SF_GDET:SF_GDET + 9] = s_gdet
@@ -412,6 +436,17 @@ def pack_active_ftc(ctrl) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarra
     sf[SF_STALE:SF_STALE + 3] = ctrl._stale
     sf[SF_ACT_CMD:SF_ACT_CMD + lact] = sa_cmd
     sf[SF_ACT_CMD + lact:SF_ACT_CMD + 2 * lact] = sa_nom
+    if nd:
+        o = SF_ACT_CMD + 2 * lact
+        sf[o + DL_I] = ctrl._dly_i
+        sf[o + DL_PRIMED] = 0.0 if ctrl._dly_pprev is None else 1.0
+        if ctrl._dly_pprev is not None:
+            sf[o + DL_PPREV:o + DL_PPREV + 6] = ctrl._dly_pprev
+        sf[o + DL_HAT:o + DL_HAT + 6] = ctrl.delay_frames
+        r = o + DL_RING
+        sf[r:r + nd * 6] = ctrl._dly_hm.ravel()
+        sf[r + nd * 6:r + 2 * nd * 6] = ctrl._dly_hn.ravel()
+        sf[r + 2 * nd * 6:r + 3 * nd * 6] = ctrl._dly_e.ravel()
     return pn, sn, pf, sf
 
 
@@ -589,6 +624,67 @@ def _analyze(pn, sn, pf, sf, t_s, alarms, meas, flags):
 
 
 @numba.njit(cache=True)
+def _delay_identify(pf, sf, meas, flags):
+    """Step 11 of the reference (``ActiveFTCController._delay_identify``): the command-path delay per
+    surface from the position feedback; overwrites ``sf[SF_U_MODEL]``/``sf[SF_U_NOM_MODEL]`` with the
+    modelled positions of the identified delay for the rest of the step."""
+    nd = int(pf[PF_DLY_ROWS])
+    o = SF_ACT_CMD + 2 * int(pf[PF_SACT_LEN])
+    r = o + DL_RING
+    hm = sf[r:r + nd * N_SURF].reshape((nd, N_SURF))
+    hn = sf[r + nd * N_SURF:r + 2 * nd * N_SURF].reshape((nd, N_SURF))
+    e = sf[r + 2 * nd * N_SURF:r + 3 * nd * N_SURF].reshape((nd, N_SURF))
+    i = (int(sf[o + DL_I]) + 1) % nd
+    sf[o + DL_I] = i
+    for j in range(N_SURF):
+        hm[i, j] = sf[SF_U_MODEL + j]
+        hn[i, j] = sf[SF_U_NOM_MODEL + j]
+    if sf[o + DL_PRIMED] == 0.0:
+        for j in range(N_SURF):
+            sf[o + DL_PPREV + j] = meas[M_SURF + j]
+        sf[o + DL_PRIMED] = 1.0
+    w = pf[PF_DLY_W]
+    for n in range(nd):
+        r0 = (i - n) % nd
+        r1 = (r0 - 1) % nd
+        for j in range(N_SURF):
+            d = (meas[M_SURF + j] - sf[o + DL_PPREV + j]) - (hm[r0, j] - hm[r1, j])
+            e[n, j] = e[n, j] * w + d * d
+    for j in range(N_SURF):
+        sf[o + DL_PPREV + j] = meas[M_SURF + j]
+    ratio = pf[PF_DLY_RATIO]
+    min_ms = pf[PF_DLY_MIN_MS]
+    for j in range(N_SURF):
+        best = 0  # numpy.argmin: the first minimum, or the first NaN
+        bv = e[0, j]
+        if not math.isnan(bv):
+            for n in range(1, nd):
+                x = e[n, j]
+                if math.isnan(x):
+                    best = n
+                    break
+                if x < bv:
+                    bv = x
+                    best = n
+        e0 = e[0, j]
+        nhat = best if (e[best, j] < ratio * e0 and e0 * (1.0 - w) > min_ms) else 0
+        old = int(sf[o + DL_HAT + j])
+        if old == 0 and nhat != 0:
+            flags[F_DLY_ON + j] = nhat
+            flags[F_ANY] += 1.0
+        elif old != 0 and nhat == 0:
+            flags[F_DLY_OFF + j] = 1.0
+            flags[F_ANY] += 1.0
+        sf[o + DL_HAT + j] = nhat
+    for j in range(N_SURF):
+        nh = int(sf[o + DL_HAT + j])
+        if nh != 0:
+            rr = (i - nh) % nd
+            sf[SF_U_MODEL + j] = hm[rr, j]
+            sf[SF_U_NOM_MODEL + j] = hn[rr, j]
+
+
+@numba.njit(cache=True)
 def active_ftc_step(pn, sn, pf, sf, meas, cmd, out, flags):
     r"""One step of the active FTC (``ActiveFTCController.step``, module docstring of
     :mod:`aftc_flight.controllers.active_ftc`), seed eqs. (4.20) (residual), (3.3)–(3.26) (NNAS),
@@ -605,6 +701,8 @@ def active_ftc_step(pn, sn, pf, sf, meas, cmd, out, flags):
         flags[F_ERROR] = ERR_STALE
         return
     t_s = meas[0]
+    if pf[PF_DLY_ROWS] > 0.0:
+        _delay_identify(pf, sf, meas, flags)
     wc = sf[SF_TMP + T_WC:SF_TMP + T_WC + 3]
     nk.rate_command(pn, sn, meas, cmd, wc)
     f_in = sf[SF_TMP + T_F_IN:SF_TMP + T_F_IN + 3]
@@ -942,6 +1040,14 @@ class CompiledActiveFTC:
         sch = [int(x) for x in self.Pf[PF_SURF_CH:PF_SURF_CH + N_SURF]]
         fl = flags.tolist()
         t_s = float(t_s)
+        dt = float(self.Pf[PF_DT])
+        for j in range(N_SURF):  # step 11 comes first in the reference's step
+            c = ch[sch[j]] if sch[j] >= 0 else surf[j]
+            if fl[F_DLY_ON + j]:
+                ev.append(Event(t_s, "detection", f"{surf[j]} command path delayed by "
+                                f"{int(fl[F_DLY_ON + j]) * dt:.3f} s (position feedback)", c, "warning"))
+            elif fl[F_DLY_OFF + j]:
+                ev.append(Event(t_s, "clear", f"{surf[j]} command path delay cleared", c))
 
         def declared(j: int, i: int, why: str) -> None:
             c = ch[i] if i >= 0 else surf[j]

@@ -1,12 +1,13 @@
 # yaml-language-server: $schema=../../schema/scenario.schema.json
 extends: ../base/yf22_realistic.yaml
 # Measured (seed 7, aftc-flight compare): beta/alpha/mu RMSE deg ndi 16.3/1.13/7.95, adaptive-ftc diverged
-# at 21.9 s, indi 14.8/2.99/7.50, active-ftc 18.2/1.67/7.07: no controller copes with 0.2 s; the yaw loop
-# goes into a rate-limited rudder limit cycle (rudders hit their 30 deg stops, beta error peaks 32-45 deg). Sweep (beta RMSE after 10 s): ndi copes up to 0.1 s (0.89)
-# and breaks at 0.15 s (12.1); indi, adaptive-ftc and active-ftc break already at 0.05 s (4.9, 3.1, 5.9;
-# 0.74-0.81 at 0.025 s). The active FTC's NNAS detects the delay (rudder alarm 0.17 s after the deflection
-# error appears; 0.58 s at 0.05 s delay) and its compensation of the apparent rudder fault is what
-# destabilises it relative to plain NDI (same control law without the compensation).
+# at 21.9 s, indi 14.8/2.99/7.50, active-ftc 16.8/1.34/6.55: no controller copes with 0.2 s; the yaw loop
+# goes into a rate-limited rudder limit cycle (rudders hit their 30 deg stops, beta error peaks 32-45 deg).
+# The active FTC identifies the delay from the rudder position feedback (0.208 s at 10.5 s, step 11 of
+# aftc_flight.controllers.active_ftc). Sweep (beta RMSE over 40 s; active / ndi / indi): 25 ms 0.77/0.88/0.77,
+# 50 ms 0.82/0.88/4.25, 75 ms 1.15/0.88/7.13, 100 ms 1.60/0.91/9.30, 150 ms 12.1/10.5/13.1: NDI copes up to
+# 0.1 s, the active FTC up to about 0.1 s with the identification (without it, it broke at 0.05 s: 5.1),
+# INDI breaks at 0.05 s.
 name: realistic-rudder-command-delay
 description: >
   Link fault: the rudder command link (controller -> both rudder servos) gains a 0.2 s transport delay

@@ -250,6 +250,18 @@ def test_stale_gyro_hold_equals_reference():
     _assert_same(ref, fast)
 
 
+def test_command_delay_identification_equals_reference():
+    """Active FTC step 11 in the kernel: a 50 ms rudder command delay identified at 10.7 s; the same
+    signals and Events (the identification's detection Events included) as the reference."""
+    sc = _sc("realistic/rudder_command_delay.yaml", 14.0)
+    f = sc.faults[0]
+    sc = sc.model_copy(update={"faults": [f.model_copy(update={"shape": f.shape.model_copy(update={"amplitude": 0.05})})]})
+    ref = _ref(sc, "active-ftc", seed=7)
+    fast = loop.run(sc, "active-ftc", seed=7)
+    _assert_same(ref, fast)
+    assert any("command path delayed" in e.text for e in fast.events)
+
+
 def test_deterministic_and_block_sinks():
     sc = _sc("realistic/aileron_bias_step.yaml", 2.0)
     a = loop.run(sc, "ndi", seed=5)

@@ -470,3 +470,60 @@ def test_active_ftc_holds_its_fdi_on_stale_q_and_flies_like_ndi(monkeypatch):
     monkeypatch.setattr(runner, "build_controller", patched)
     off = runner.run(sc, "active-ftc")
     assert off.metrics["tracking_rmse"]["alpha_deg"] > 3.0 * a
+
+
+# ---------------------------------------------------------------- command-path delay (active FTC step 11)
+
+@pytest.mark.jsbsim
+def test_active_ftc_identifies_a_rudder_command_delay_and_flies_like_ndi(monkeypatch):
+    """50 ms rudder command delay from 10 s (realistic case, 40 s): the active FTC identifies the delay
+    from the rudder position feedback (step 11 of aftc_flight.controllers.active_ftc) within a second
+    and then compares the response with the delayed actuator model: β RMSE 0.82° (NDI 0.88°, no false
+    alarm). Without the identification (delay_max_s = 0) its compensation of the apparent rudder fault
+    destabilises the yaw loop (β 5.1°)."""
+    import dataclasses
+
+    from aftc_flight.controllers.active_ftc import ActiveFTCController
+    from aftc_flight.controllers.defaults import DEFAULT_FDI
+    from aftc_flight.flight import runner
+    from aftc_flight.scenario.model import load_scenario
+
+    sc = load_scenario(ROOT / "scenarios" / "realistic" / "rudder_command_delay.yaml")
+    f = sc.faults[0]
+    sc = sc.model_copy(update={"faults": [f.model_copy(update={"shape": f.shape.model_copy(update={"amplitude": 0.05})})]})
+    on, ndi = runner.run(sc, "active-ftc"), runner.run(sc, "ndi")
+    a, n = on.metrics["tracking_rmse"]["beta_deg"], ndi.metrics["tracking_rmse"]["beta_deg"]
+    assert on.status == "ok" and a <= 1.1 * n, (a, n)
+    assert on.metrics["false_alarms"]["count"] == 0
+    found = [e for e in on.events if "command path delayed" in e.text]
+    assert {e.text.split()[0] for e in found} == {"rudder_left", "rudder_right"}
+    assert all(10.0 < e.t_s < 11.0 for e in found)
+    assert all(0.03 <= float(e.text.split("by ")[1].split(" s")[0]) <= 0.06 for e in found)
+    build = runner.build_controller
+
+    def patched(name, *args, **kw):
+        c = build(name, *args, **kw)
+        return ActiveFTCController(c.model, c.allocator.config, c.dt_s,
+                                   fdi=dataclasses.replace(DEFAULT_FDI, delay_max_s=0.0), actuator=c.actuator,
+                                   accel_filter=c.accel_filter, thresholds_rad=c.thresholds_rad,
+                                   persistence_s=c.persistence_s, clear_fraction=c.clear_fraction)
+
+    monkeypatch.setattr(runner, "build_controller", patched)
+    off = runner.run(sc, "active-ftc")
+    assert off.metrics["tracking_rmse"]["beta_deg"] > 4.0 * a
+    assert not any("command path delayed" in e.text for e in off.events)
+
+
+@pytest.mark.jsbsim
+@pytest.mark.parametrize("name", ["aileron_bias_step", "aileron_right_stuck", "rudder_hardover_stop",
+                                  "aileron_intermittent", "fault_free_120s"])
+def test_no_command_delay_is_identified_without_one(name):
+    """A bias, a stuck or hardover surface, an intermittent fault or none: the frame-to-frame
+    position changes shift every lag alike, so no delay is identified (and the flight is unchanged)."""
+    from aftc_flight.flight import runner
+    from aftc_flight.scenario.model import load_scenario
+
+    sc = load_scenario(ROOT / "scenarios" / "realistic" / f"{name}.yaml")
+    r = runner.run(sc.model_copy(update={"duration_s": min(sc.duration_s, 40.0)}), "active-ftc")
+    assert r.status == "ok"
+    assert not any("command path" in e.text for e in r.events), [e.text for e in r.events]
