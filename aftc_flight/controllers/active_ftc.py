@@ -235,6 +235,7 @@ class ActiveFTCController(NDIController):
             self._dly_hm = np.tile(u0a, (nd, 1))
             self._dly_hn = np.tile(u0a, (nd, 1))
             self._dly_e = np.zeros((nd, n))
+            self._dly_hd = np.zeros((nd, n))  # the model's frame-to-frame change of each ring row
             self._dly_i = 0
             self._dly_pprev = None
             self._dly_w = 1.0 - self.dt_s / self.fdi.delay_window_s
@@ -280,17 +281,17 @@ class ActiveFTCController(NDIController):
         positions (command sent and nominal) are those of :math:`\hat n_j` frames ago.
         """
         nd = self._dly_rows
-        hm, hn, e = self._dly_hm, self._dly_hn, self._dly_e
+        hm, hn, e, hd = self._dly_hm, self._dly_hn, self._dly_e, self._dly_hd
         i = (self._dly_i + 1) % nd
         self._dly_i = i
+        hd[i] = self._u_model - hm[(i - 1) % nd]  # before the ring wraps onto it
         hm[i] = self._u_model
         hn[i] = self._u_nom_model
         pos = np.asarray(m.surf_pos_rad, dtype=float)
         if self._dly_pprev is None:
             self._dly_pprev = pos.copy()
         idx = (i - np.arange(nd)) % nd  # row of step k - n
-        idx1 = (idx - 1) % nd
-        d = (pos - self._dly_pprev)[None, :] - (hm[idx] - hm[idx1])
+        d = (pos - self._dly_pprev)[None, :] - hd[idx]
         self._dly_pprev = pos.copy()
         e *= self._dly_w
         e += d * d
