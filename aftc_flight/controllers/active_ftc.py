@@ -240,6 +240,8 @@ class ActiveFTCController(NDIController):
             self._dly_pprev = None
             self._dly_w = 1.0 - self.dt_s / self.fdi.delay_window_s
             self._dly_min_ms = (self.fdi.delay_min_rate_radps * self.dt_s) ** 2
+            self._dly_pers = int(round(self.fdi.delay_persistence_s / self.dt_s))
+            self._dly_cnt = [0] * n  # frames in a row a delay has been accepted, per surface
         self.delay_frames = [0] * n  # identified extra command-path delay per surface (frames)
         # multiplicative (gain) form of the fault estimate, step 7
         self._t_pinv = np.linalg.pinv(self.allocator.ganging)
@@ -277,8 +279,9 @@ class ActiveFTCController(NDIController):
         :math:`E_{n,j} \leftarrow w E_{n,j} + d_{n,j}^2` over ``delay_window_s``; the delay is
         :math:`\hat n_j = \arg\min_n E_{n,j}` when :math:`E_{\hat n_j,j}` < ``delay_ratio`` ·
         :math:`E_{0,j}` and the no-delay mismatch :math:`E_{0,j}(1-w)` is at least
-        ``delay_min_rate_radps`` (RMS, per frame), else 0. For the rest of the step the modelled
-        positions (command sent and nominal) are those of :math:`\hat n_j` frames ago.
+        ``delay_min_rate_radps`` (RMS, per frame), else 0; it takes effect once it has been accepted
+        for ``delay_persistence_s`` in a row. For the rest of the step the modelled positions
+        (command sent and nominal) are those of :math:`\hat n_j` frames ago.
         """
         nd = self._dly_rows
         hm, hn, e, hd = self._dly_hm, self._dly_hn, self._dly_e, self._dly_hd
@@ -299,7 +302,11 @@ class ActiveFTCController(NDIController):
         best = np.argmin(e, axis=0)  # e[n, j]: lag n; candidate per surface (numpy: the first minimum)
         e0 = e[0]
         ok = (e[best, cols] < self.fdi.delay_ratio * e0) & (e0 * (1.0 - self._dly_w) > self._dly_min_ms)
-        nhat = np.where(ok, best, 0)
+        cand = np.where(ok, best, 0).tolist()
+        cnt = self._dly_cnt
+        for j in range(len(cand)):  # in effect once accepted for delay_persistence_s in a row
+            cnt[j] = cnt[j] + 1 if cand[j] != 0 else 0
+        nhat = np.array([cand[j] if cnt[j] >= self._dly_pers else 0 for j in range(len(cand))])
         surf = self.allocator.config.surfaces
         for j, (old, new) in enumerate(zip(self.delay_frames, nhat.tolist())):
             if (old == 0) != (new == 0):

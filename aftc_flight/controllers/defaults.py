@@ -202,16 +202,18 @@ class FDISettings:
     controller no sample age).
 
     Command-path delay identification (``delay_max_s`` = 0.3 s, ``delay_window_s`` = 2 s,
-    ``delay_ratio`` = 0.25, ``delay_min_rate_radps`` = 3°/s; step 11 of
-    :mod:`aftc_flight.controllers.active_ftc`). Chosen once: 0.3 s covers every delay a controller of
-    this bandwidth could still fly with (NDI breaks at 0.15 s), 2 s is four failure windows, 0.25
+    ``delay_ratio`` = 0.25, ``delay_min_rate_radps`` = 3°/s, ``delay_persistence_s`` = 0.3 s; step 11
+    of :mod:`aftc_flight.controllers.active_ftc`). Chosen once: 0.3 s covers every delay a controller
+    of this bandwidth could still fly with (NDI breaks at 0.15 s), 2 s is four failure windows, 0.25
     asks the identified lag to remove three quarters of the mismatch, 3°/s RMS is far above the
     healthy mismatch (1e-9 rad: the onboard actuator model reproduces JSBSim's) and far below a
-    delayed manoeuvre's. Measured (seed 7, rudder command delay from 10 s; β RMSE active, before →
-    after, NDI, INDI): 25 ms 0.82 → 0.77 (0.88, 0.77); 50 ms 5.12 → 0.82 (0.88, 4.25), identified at
-    10.7 s; 75 ms 6.93 → 1.15 (0.88, 7.13); 100 ms 8.74 → 1.60 (0.91, 9.30), at 10.4 s; 150 ms 13.1 →
-    12.1 (10.5, 13.1); 200 ms (the shipped case) 18.2 → 16.8 (16.3, 14.8), false alarms 28 → 24. Every
-    other shipped scenario (paper, realistic, 120 s fault-free) is unchanged: no delay is identified.
+    delayed manoeuvre's, 0.3 s of persistence is what a 90 % command dropout's coincidental fits
+    never reach (they last 0.08–0.25 s on seeds 0, 2, 6; without the persistence seed 6 of that case
+    diverged). Measured (seed 7, rudder command delay from 10 s; β RMSE active without → with the
+    identification, NDI, INDI): 50 ms 5.12 → 1.05 (0.88, 4.25), identified ≈ 11.0 s; 100 ms 8.74 → 1.90
+    (0.91, 9.30); 200 ms (the shipped case) 18.2 → 16.9 (16.3, 14.8). Without the persistence the
+    same flights gave 0.82 / 1.60 / 16.8 (faster), at the cost of the dropout seed. Every other
+    shipped scenario (paper, realistic, 120 s fault-free) is unchanged: no delay is identified.
     Measured and not taken: comparing positions instead of their frame-to-frame changes identifies a
     spurious delay at the onset of a growing additive fault (paper rudder triangle β 0.045 → 0.054°).
     """
@@ -260,11 +262,13 @@ class FDISettings:
     # command-path delay identification (step 11 of aftc_flight.controllers.active_ftc): per surface, the
     # extra delay 0..delay_max_s that best explains the surface position's frame-to-frame changes by the
     # actuator model's (exponential window delay_window_s), accepted when it leaves less than delay_ratio
-    # of the no-delay mismatch and that mismatch is at least delay_min_rate_radps (RMS); 0 = off
+    # of the no-delay mismatch and that mismatch is at least delay_min_rate_radps (RMS), for
+    # delay_persistence_s in a row; 0 = off
     delay_max_s: float = 0.3
     delay_window_s: float = 2.0
     delay_ratio: float = 0.25
     delay_min_rate_radps: float = 3.0 * DEG
+    delay_persistence_s: float = 0.3
 
 
 DEFAULT_GAINS = FlightGains()

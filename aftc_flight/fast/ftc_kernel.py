@@ -61,7 +61,8 @@ Parameter array ``Pf`` (:data:`N_PF`, read only)
 ``PF_DLY_W``       125     its forgetting factor w = 1 - dt/delay_window_s
 ``PF_DLY_RATIO``   126     ``delay_ratio``
 ``PF_DLY_MIN_MS``  127     (delay_min_rate_radps · dt)²
-``PF_ACT``         128     actuator-model parameters (``N_PACT(6)`` = 19, :mod:`.ndi_kernel`)
+``PF_DLY_PERS``    128     frames a delay must be accepted in a row before it takes effect
+``PF_ACT``         129     actuator-model parameters (``N_PACT(6)`` = 19, :mod:`.ndi_kernel`)
 =================  ======  ===================================================================
 
 State array ``Sf`` (:data:`N_SF_BASE` + 2 × ``Pf[PF_SACT_LEN]``, updated in place)
@@ -101,6 +102,7 @@ State array ``Sf`` (:data:`N_SF_BASE` + 2 × ``Pf[PF_SACT_LEN]``, updated in pla
 ``SF_ACT_NOM``         389+L   actuator model of the nominal command (L = ``Pf[PF_SACT_LEN]``)
 ``SF_ACT_CMD + 2L``    ...     delay identification (step 11), R = ``Pf[PF_DLY_ROWS]`` rows: ring index,
                                primed flag, previous positions (6), identified delay per surface (6),
+                               frames in a row each surface's delay has been accepted (6),
                                ring of modelled positions for the command sent (R×6) and the nominal
                                (R×6), accumulated mismatch per lag (R×6), ring of the model's
                                frame-to-frame changes (R×6)
@@ -228,7 +230,8 @@ PF_DLY_ROWS = 124
 PF_DLY_W = 125
 PF_DLY_RATIO = 126
 PF_DLY_MIN_MS = 127
-PF_ACT = 128
+PF_DLY_PERS = 128
+PF_ACT = 129
 N_PF = PF_ACT + nk.N_PACT(N_SURF)
 
 SF_NNAS = 0
@@ -327,7 +330,7 @@ F_DLY_ON = 57
 F_DLY_OFF = 63
 N_FLAGS = 69
 # delay-identification block (offsets from its start, after the two actuator states)
-DL_I, DL_PRIMED, DL_PPREV, DL_HAT, DL_RING = 0, 1, 2, 8, 14
+DL_I, DL_PRIMED, DL_PPREV, DL_HAT, DL_CNT, DL_RING = 0, 1, 2, 8, 14, 20
 
 AN_NONE, AN_NO_REALLOC, AN_DECLARED, AN_ALREADY = 0, 1, 2, 3
 ERR_NNAS, ERR_DETECTOR, ERR_COMPENSATE, ERR_SURF_DETECTOR, ERR_GAIN_DETECTOR, ERR_STALE = 1, 2, 3, 4, 5, 6
@@ -403,6 +406,7 @@ def pack_active_ftc(ctrl) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarra
         pf[PF_DLY_W] = ctrl._dly_w
         pf[PF_DLY_RATIO] = fdi.delay_ratio
         pf[PF_DLY_MIN_MS] = ctrl._dly_min_ms
+        pf[PF_DLY_PERS] = ctrl._dly_pers
     pf[PF_ACT:PF_ACT + pa_act.shape[0]] = pa_act
     sf = np.zeros(N_SF_BASE + 2 * lact + (DL_RING + 4 * nd * N_SURF if nd else 0))
     sf[SF_NNAS:SF_NNAS + 57] = s_nn
@@ -444,6 +448,7 @@ def pack_active_ftc(ctrl) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarra
         if ctrl._dly_pprev is not None:
             sf[o + DL_PPREV:o + DL_PPREV + 6] = ctrl._dly_pprev
         sf[o + DL_HAT:o + DL_HAT + 6] = ctrl.delay_frames
+        sf[o + DL_CNT:o + DL_CNT + 6] = ctrl._dly_cnt
         r = o + DL_RING
         sf[r:r + nd * 6] = ctrl._dly_hm.ravel()
         sf[r + nd * 6:r + 2 * nd * 6] = ctrl._dly_hn.ravel()
@@ -698,6 +703,12 @@ def _delay_identify(pf, sf, meas, flags):
                         bv = x
                         best = n
             nhat = best if sf[e + best * N_SURF + j] < ratio * e0 else 0
+        if nhat != 0:  # in effect once accepted for PF_DLY_PERS frames in a row
+            sf[o + DL_CNT + j] += 1.0
+            if sf[o + DL_CNT + j] < pf[PF_DLY_PERS]:
+                nhat = 0
+        else:
+            sf[o + DL_CNT + j] = 0.0
         old = int(sf[o + DL_HAT + j])
         if old == 0 and nhat != 0:
             flags[F_DLY_ON + j] = nhat

@@ -1,13 +1,12 @@
 # yaml-language-server: $schema=../../schema/scenario.schema.json
 extends: ../base/yf22_realistic.yaml
-# Measured (seed 7, aftc-flight compare): beta/alpha/mu RMSE deg ndi 16.3/1.13/7.95, adaptive-ftc diverged
-# at 21.9 s, indi 14.8/2.99/7.50, active-ftc 16.8/1.34/6.55: no controller copes with 0.2 s; the yaw loop
-# goes into a rate-limited rudder limit cycle (rudders hit their 30 deg stops, beta error peaks 32-45 deg).
-# The active FTC identifies the delay from the rudder position feedback (0.208 s at 10.5 s, step 11 of
-# aftc_flight.controllers.active_ftc). Sweep (beta RMSE over 40 s; active / ndi / indi): 25 ms 0.77/0.88/0.77,
-# 50 ms 0.82/0.88/4.25, 75 ms 1.15/0.88/7.13, 100 ms 1.60/0.91/9.30, 150 ms 12.1/10.5/13.1: NDI copes up to
-# 0.1 s, the active FTC up to about 0.1 s with the identification (without it, it broke at 0.05 s: 5.1),
-# INDI breaks at 0.05 s.
+# Measured (seed 7, aftc-flight compare): beta RMSE deg ndi 16.3, adaptive-ftc diverged at 21.9 s, indi 14.8,
+# active-ftc 16.9: no controller copes with 0.2 s; the yaw loop goes into a rate-limited rudder limit cycle
+# (rudders hit their 30 deg stops, beta error peaks 32-45 deg). The active FTC identifies the delay from the
+# rudder position feedback (0.200 s at 10.8 s, step 11 of aftc_flight.controllers.active_ftc). Sweep (beta
+# RMSE over 40 s; active / ndi / indi): 50 ms 1.05/0.88/4.25, 100 ms 1.90/0.91/9.30: NDI copes up to 0.1 s,
+# the active FTC up to about 0.1 s with the identification (without it, it broke at 0.05 s: 5.1; 100 ms
+# 8.7), INDI breaks at 0.05 s.
 name: realistic-rudder-command-delay
 description: >
   Link fault: the rudder command link (controller -> both rudder servos) gains a 0.2 s transport delay

@@ -251,7 +251,7 @@ def test_stale_gyro_hold_equals_reference():
 
 
 def test_command_delay_identification_equals_reference():
-    """Active FTC step 11 in the kernel: a 50 ms rudder command delay identified at 10.7 s; the same
+    """Active FTC step 11 in the kernel: a 50 ms rudder command delay identified at 11.0 s; the same
     signals and Events (the identification's detection Events included) as the reference."""
     sc = _sc("realistic/rudder_command_delay.yaml", 14.0)
     f = sc.faults[0]
