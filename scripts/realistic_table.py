@@ -65,7 +65,9 @@ def _one(job: tuple[str, str, bool]) -> dict:
         out["max_fault"] = {k: float(np.max(np.abs(r.signals[f"fault_true_{k}_deg"])))
                             for k in out["detection"] if f"fault_true_{k}_deg" in r.signals}
         out["false_alarms"] = r.metrics.get("false_alarms", {}).get("count")
-        out["failed"] = [e.text.split(" ")[0] for e in r.events if e.kind == "failure_declared"]
+        # a surface ("aileron_right"), or a channel declared without a surface ("rudder (channel)")
+        out["failed"] = [(e.text.split(" ")[1].rstrip(":") + " (channel)") if e.text.startswith("channel ")
+                         else e.text.split(" ")[0] for e in r.events if e.kind == "failure_declared"]
     return out
 
 
