@@ -441,15 +441,11 @@ def test_sensor_model_reports_the_age_of_held_gyro_samples():
 
 
 @pytest.mark.jsbsim
-def test_active_ftc_holds_its_fdi_on_stale_q_and_flies_like_ndi(monkeypatch):
+def test_active_ftc_holds_its_fdi_on_stale_q_and_flies_like_ndi(active_ftc_with):
     """90 % q-measurement dropout (10–30 s): the elevator channel's NNAS and analyzer updates are held
     while q is stale (step 10 of aftc_flight.controllers.active_ftc): α RMSE 0.48° (NDI 0.44°, INDI
     0.63°) and no false alarm; without it (stale_settle_s = 0) the held q reads as an elevator fault,
     α 3.84° with 2 false alarms."""
-    import dataclasses
-
-    from aftc_flight.controllers.active_ftc import ActiveFTCController
-    from aftc_flight.controllers.defaults import DEFAULT_FDI
     from aftc_flight.flight import runner
     from aftc_flight.scenario.model import load_scenario
 
@@ -458,16 +454,7 @@ def test_active_ftc_holds_its_fdi_on_stale_q_and_flies_like_ndi(monkeypatch):
     a, n = on.metrics["tracking_rmse"]["alpha_deg"], ndi.metrics["tracking_rmse"]["alpha_deg"]
     assert on.status == "ok" and a <= 1.25 * n, (a, n)
     assert on.metrics["false_alarms"]["count"] == 0
-    build = runner.build_controller
-
-    def patched(name, *args, **kw):
-        c = build(name, *args, **kw)
-        return ActiveFTCController(c.model, c.allocator.config, c.dt_s,
-                                   fdi=dataclasses.replace(DEFAULT_FDI, stale_settle_s=0.0), actuator=c.actuator,
-                                   accel_filter=c.accel_filter, thresholds_rad=c.thresholds_rad,
-                                   persistence_s=c.persistence_s, clear_fraction=c.clear_fraction)
-
-    monkeypatch.setattr(runner, "build_controller", patched)
+    active_ftc_with(stale_settle_s=0.0)
     off = runner.run(sc, "active-ftc")
     assert off.metrics["tracking_rmse"]["alpha_deg"] > 3.0 * a
 
@@ -475,16 +462,12 @@ def test_active_ftc_holds_its_fdi_on_stale_q_and_flies_like_ndi(monkeypatch):
 # ---------------------------------------------------------------- command-path delay (active FTC step 11)
 
 @pytest.mark.jsbsim
-def test_active_ftc_identifies_a_rudder_command_delay_and_flies_like_ndi(monkeypatch):
+def test_active_ftc_identifies_a_rudder_command_delay_and_flies_like_ndi(active_ftc_with):
     """50 ms rudder command delay from 10 s (realistic case, 40 s): the active FTC identifies the delay
     from the rudder position feedback (step 11 of aftc_flight.controllers.active_ftc) about a second
     after the onset (0.050 s at 11.0 s) and then compares the response with the delayed actuator
     model: β RMSE 1.05° (NDI 0.88°, no false alarm). Without the identification (delay_max_s = 0) its
     compensation of the apparent rudder fault destabilises the yaw loop (β 5.1°)."""
-    import dataclasses
-
-    from aftc_flight.controllers.active_ftc import ActiveFTCController
-    from aftc_flight.controllers.defaults import DEFAULT_FDI
     from aftc_flight.flight import runner
     from aftc_flight.scenario.model import load_scenario
 
@@ -499,16 +482,7 @@ def test_active_ftc_identifies_a_rudder_command_delay_and_flies_like_ndi(monkeyp
     assert {e.text.split()[0] for e in found} == {"rudder_left", "rudder_right"}
     assert all(10.0 < e.t_s < 11.5 for e in found)
     assert all(0.04 <= float(e.text.split("by ")[1].split(" s")[0]) <= 0.06 for e in found)
-    build = runner.build_controller
-
-    def patched(name, *args, **kw):
-        c = build(name, *args, **kw)
-        return ActiveFTCController(c.model, c.allocator.config, c.dt_s,
-                                   fdi=dataclasses.replace(DEFAULT_FDI, delay_max_s=0.0), actuator=c.actuator,
-                                   accel_filter=c.accel_filter, thresholds_rad=c.thresholds_rad,
-                                   persistence_s=c.persistence_s, clear_fraction=c.clear_fraction)
-
-    monkeypatch.setattr(runner, "build_controller", patched)
+    active_ftc_with(delay_max_s=0.0)
     off = runner.run(sc, "active-ftc")
     assert off.metrics["tracking_rmse"]["beta_deg"] > 3.0 * a
     assert not any("command path delayed" in e.text for e in off.events)

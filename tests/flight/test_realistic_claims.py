@@ -104,32 +104,11 @@ def test_float_fault_attributable_deviation_is_at_most_half_of_ndi():
     assert a_pair <= 0.5 * n_pair, (a_pair, n_pair)
 
 
-def _active_ftc_with(monkeypatch, **fdi_changes):
-    """Make the runner build the active FTC with ``FDISettings`` changes (all else as shipped)."""
-    import dataclasses
-
-    from aftc_flight.controllers.active_ftc import ActiveFTCController
-    from aftc_flight.controllers.defaults import DEFAULT_FDI
-
-    build = runner.build_controller
-
-    def patched(name, *a, **k):
-        c = build(name, *a, **k)
-        if name != "active-ftc":
-            return c
-        return ActiveFTCController(c.model, c.allocator.config, c.dt_s,
-                                   fdi=dataclasses.replace(DEFAULT_FDI, **fdi_changes), actuator=c.actuator,
-                                   accel_filter=c.accel_filter, thresholds_rad=c.thresholds_rad,
-                                   persistence_s=c.persistence_s, clear_fraction=c.clear_fraction)
-
-    monkeypatch.setattr(runner, "build_controller", patched)
-
-
 @pytest.mark.jsbsim
-def test_compensation_after_declaration_more_than_halves_stuck_aileron_error(monkeypatch):
+def test_compensation_after_declaration_more_than_halves_stuck_aileron_error(active_ftc_with):
     sc = _short("aileron_right_stuck", 30.0)
     on = runner.run(sc, "active-ftc")
-    _active_ftc_with(monkeypatch, compensate_after_declaration=False)
+    active_ftc_with(compensate_after_declaration=False)
     off = runner.run(sc, "active-ftc")
     for r in (on, off):
         assert r.status == "ok"
@@ -152,7 +131,7 @@ def test_compensation_after_declaration_more_than_halves_stuck_aileron_error(mon
 
 
 @pytest.mark.jsbsim
-def test_declared_ailerons_are_readmitted_once_the_link_recovers(monkeypatch):
+def test_declared_ailerons_are_readmitted_once_the_link_recovers(active_ftc_with):
     """90 % aileron command dropout from 10 to 30 s: both ailerons are declared failed (27.4 s), are
     commanded to their trim, follow it, and are re-admitted when the link is back (step 9 of
     :mod:`aftc_flight.controllers.active_ftc`); the bank doublet at 30 s is then flown with ailerons
@@ -170,7 +149,7 @@ def test_declared_ailerons_are_readmitted_once_the_link_recovers(monkeypatch):
     late = t >= 32.0
     mu_rmse = float(np.sqrt(np.mean((on.signals["mu_deg"][late] - on.signals["mu_cmd_deg"][late]) ** 2)))
     assert mu_rmse < 1.0, mu_rmse
-    _active_ftc_with(monkeypatch, readmit_s=0.0)
+    active_ftc_with(readmit_s=0.0)
     off = runner.run(sc, "active-ftc")
     assert off.status != "ok"
     assert not any("re-admitted" in e.text for e in off.events)
