@@ -196,7 +196,6 @@ class CompiledINDI:
     name = "indi"
 
     def __init__(self, ctrl) -> None:
-        from ..controllers.interface import ControlOutput  # noqa: F401  (imported for step)
         self.Pn, self.Sn, self.Pi, self.Si = pack_indi(ctrl)
         self.dt_s = ctrl.dt_s
         self._meas = np.zeros(nk.N_MEAS)
@@ -208,6 +207,6 @@ class CompiledINDI:
         meas = nk.pack_measured(m, self._meas)
         indi_step(self.Pn, self.Sn, self.Pi, self.Si, meas, nk.pack_command(cmd, self._cmd), self.out)
         o = self.out
-        diag = {"p_cmd_dps": o[O_WCMD] * 57.29577951308232, "q_cmd_dps": o[O_WCMD + 1] * 57.29577951308232,
-                "r_cmd_dps": o[O_WCMD + 2] * 57.29577951308232}
+        r2d = 180.0 / np.pi
+        diag = {"p_cmd_dps": o[O_WCMD] * r2d, "q_cmd_dps": o[O_WCMD + 1] * r2d, "r_cmd_dps": o[O_WCMD + 2] * r2d}
         return ControlOutput(o[O_SURF:O_SURF + N_SURF].copy(), float(o[O_THROTTLE]), diag)
