@@ -2,7 +2,6 @@
 
 import numpy as np
 import pytest
-import scipy.linalg
 
 from pemfc_lfc.lfc_model import (
     AREA1,
@@ -61,9 +60,19 @@ def test_lqr_solves_riccati_on_reduced_realization_and_stabilizes():
     # the 10-state closed loop: the two conserved modes stay at 0, all others stable
     ev = np.sort(np.linalg.eigvals(A - B @ K).real)
     assert np.all(ev[:-2] < -0.5) and np.all(np.abs(ev[-2:]) < 1e-8)
-    # the 10-state Riccati equation has no stabilizing solution
-    with pytest.raises((np.linalg.LinAlgError, ValueError)):
-        scipy.linalg.solve_continuous_are(A, B, Q, R)
+    # why the design is on the reduced realization: the 10-state pair (A, B) is not stabilizable,
+    # so no feedback whatever stabilizes it (PBH test at the uncontrollable eigenvalue s = 0). This is a
+    # property of the model, not of a library: SciPy < 1.17 raised for the 10-state Riccati equation,
+    # SciPy 1.17 returns a matrix; either way no gain can move the conserved modes off s = 0.
+    W = uncontrollable_zero_modes(A, B)
+    assert W.shape[1] == 2
+    assert np.max(np.abs(W.T @ A)) < 1e-10 and np.max(np.abs(W.T @ B)) < 1e-10
+    assert np.linalg.matrix_rank(np.hstack([A, B]), tol=1e-9) == 8  # rank [A - 0 I, B] < 10
+    rng = np.random.default_rng(0)
+    for _ in range(5):  # any gain leaves the two modes at s = 0: w^T (A - B K) = 0
+        Kany = rng.standard_normal((2, 10))
+        ev_any = np.linalg.eigvals(A - B @ Kany)
+        assert np.sum(np.abs(ev_any) < 1e-8) >= 2
 
 
 def test_observer_poles_placed():
