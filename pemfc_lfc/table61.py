@@ -15,6 +15,8 @@ import sys
 from pathlib import Path
 from typing import Sequence
 
+from aftc_flight.data import SCENARIOS_DIR
+
 #: Seed Table 6.1 [V seed]: (detection, resilient control, LQR).
 SEED_TABLE_6_1 = {
     "I": (0.0681, 0.3144, 0.9603),
@@ -26,8 +28,8 @@ SCENARIO_FILES = {"I": "attack_step.yaml", "II": "attack_sine.yaml", "III": "att
 
 
 def default_scenario_dir() -> Path:
-    """``scenarios/lfc`` of the repository this package sits in."""
-    return Path(__file__).resolve().parent.parent / "scenarios" / "lfc"
+    """The shipped ``scenarios/lfc`` (package data of ``aftc_flight``)."""
+    return SCENARIOS_DIR / "lfc"
 
 
 def table_6_1(scenario_dir: str | Path | None = None) -> list[dict]:

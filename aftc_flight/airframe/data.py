@@ -38,6 +38,8 @@ from typing import Mapping
 
 import numpy as np
 
+from ..data import AIRCRAFT_DIR
+
 SURFACES: tuple[str, ...] = (
     "aileron_left",
     "aileron_right",
@@ -89,7 +91,7 @@ GROUPS: tuple[str, ...] = (
 )
 TAGS = ("V", "D", "E", "R")
 
-DEFAULT_DATA_PATH = Path(__file__).resolve().parents[2] / "aircraft" / "wvu_yf22" / "yf22_data.json"
+DEFAULT_DATA_PATH = AIRCRAFT_DIR / "wvu_yf22" / "yf22_data.json"
 
 
 class AirframeDataError(ValueError):

@@ -24,10 +24,10 @@ import math
 from pathlib import Path
 from xml.sax.saxutils import escape
 
+from ..data import AIRCRAFT_DIR
 from .data import CONTROL_VARS, SURFACE_TO_VARS, SURFACES, AirframeData, load_airframe_data
 
 DESIGN_DT_S = 1.0 / 120.0
-AIRCRAFT_DIR = Path(__file__).resolve().parents[2] / "aircraft"
 N_PER_LBF = 4.4482216152605
 W_PER_HP = 745.69987158227022  # JSBSim's hptowatts
 FTLBS_PER_HP_S = 550.0  # JSBSim's hptoftlbssec
