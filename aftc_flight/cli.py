@@ -144,11 +144,22 @@ def _default_out_dir(name: str) -> Path:
     return out
 
 
-def _overall(statuses: Sequence[str], interrupted: bool) -> str:
+def _worst(statuses: Sequence[str]) -> str:
+    """The worst of the controllers' statuses (``ok`` when all are ``ok``)."""
+    for s in (STATUS_INTERRUPTED, STATUS_ERROR, STATUS_CRASHED, STATUS_DIVERGED):
+        if s in statuses:
+            return s
+    return STATUS_OK
+
+
+def _overall(statuses: Sequence[str], interrupted: bool, fail_on: Sequence[str]) -> str:
+    """The command's outcome, as its exit code tells it: a status in ``fail_on`` (what makes the command
+    exit 3) or ``interrupted``; otherwise ``ok``, also for a ``compare`` whose baseline lost control
+    (a result, not a failure: that controller's own status says so)."""
     if interrupted or STATUS_INTERRUPTED in statuses:
         return STATUS_INTERRUPTED
     for s in (STATUS_ERROR, STATUS_CRASHED, STATUS_DIVERGED):
-        if s in statuses:
+        if s in statuses and s in fail_on:
             return s
     return STATUS_OK
 
@@ -240,7 +251,8 @@ def fly(
 
     def write(status: str) -> dict[str, Any]:
         doc = results_document(scenario_info=scenario_info, entries=entries, not_run=not_run,
-                               run_info=run_info, status=status, tool_version=_version())
+                               run_info=run_info, status=status, tool_version=_version(),
+                               worst_controller_status=_worst([e["status"] for e in entries.values()]))
         write_results_json(out_dir, doc)
         return doc
 
@@ -304,13 +316,13 @@ def fly(
                 thresholds[ctrl] = dict(salvage.meta.thresholds)
                 fdi_channels[ctrl] = tuple(salvage.meta.fdi_channels)
             results.append(result)
-            write(_overall([r.status for r in results], False) if i + 1 < len(controllers) else "running")
+            write(_overall([r.status for r in results], False, fail_on) if i + 1 < len(controllers) else "running")
         if not quiet and result.status != STATUS_OK:
             _err(quiet, f"aftc-flight: {ctrl}: {result.status}"
                         + (f" at t = {result.status_time_s:.3f} s" if result.status_time_s is not None else "")
                         + (f": {result.message}" if result.message else ""))
 
-    status = _overall([r.status for r in results], interrupted or bool(not_run))
+    status = _overall([r.status for r in results], interrupted or bool(not_run), fail_on)
     run_info["wall_time_s"]["total"] = round(sum(v for v in run_info["wall_time_s"].values()), 3)
     with stop.holding():
         doc = write(status)
@@ -726,14 +738,38 @@ def cmd_show(args: argparse.Namespace, argv: Sequence[str]) -> int:
 
 
 def _aircraft() -> list[str]:
-    root = Path(__file__).resolve().parent.parent / "aircraft"
+    from aftc_flight.data import AIRCRAFT_DIR as root
+
     if not root.is_dir():
         return []
     return sorted(p.name for p in root.iterdir() if p.is_dir() and any(p.glob("*.xml")))
 
 
+def _list_lines(info: dict[str, Any], indent: str = "") -> Iterator[str]:
+    """``section`` / ``  key: a, b, c`` lines of a nested listing (dicts nest, lists join with commas)."""
+    for key, value in info.items():
+        if isinstance(value, dict):
+            yield f"{indent}{key}"
+            yield from _list_lines(value, indent + "  ")
+        elif isinstance(value, list):
+            yield f"{indent}{key}: {', '.join(map(str, value)) or '(none)'}"
+        else:
+            yield f"{indent}{key}: {value}"
+
+
+def _unit_keys(si_unit: str) -> str:
+    """How a fault's magnitude on a channel of this unit is spelled in a scenario (``amplitude_deg``...)."""
+    from aftc_flight.scenario.units import SI_SUFFIX_ALIASES
+
+    if not si_unit:
+        return "amplitude (plain number)"
+    return " or ".join(f"amplitude_{u}" for u in sorted(SI_SUFFIX_ALIASES.get(si_unit, (si_unit,)),
+                                                          key=lambda u: u == si_unit))
+
+
 def cmd_list(args: argparse.Namespace, argv: Sequence[str]) -> int:
-    """``aftc-flight list``: plants, controllers, channels, fault modes, shapes, aircraft."""
+    """``aftc-flight list``: plants, controllers, channels, fault modes, shapes, aircraft, shipped scenarios."""
+    from aftc_flight.data import SCENARIOS_DIR, shipped_scenario_names
     from aftc_flight.scenario import ACTUATOR_MODES, CHANNEL_UNITS, LINK_MODES, SENSOR_MODES
     from aftc_flight.scenario.commands import SEGMENT_TYPES
     from aftc_flight.scenario.shapes import SHAPE_TYPES
@@ -747,7 +783,7 @@ def cmd_list(args: argparse.Namespace, argv: Sequence[str]) -> int:
                 "actuator_channels": list(d.actuator_channels),
                 "sensor_channels": list(d.sensor_channels),
                 "command_signals": list(d.command_signals),
-                "channel_units": {c: u or "-" for c, (u, _) in CHANNEL_UNITS[name].items()},
+                "channel_units": {c: _unit_keys(u) for c, (u, _) in CHANNEL_UNITS[name].items()},
                 "default_dt_s": d.default_dt_s,
             }
             for name, d in plants.PLANTS.items()
@@ -756,6 +792,7 @@ def cmd_list(args: argparse.Namespace, argv: Sequence[str]) -> int:
         "fault_shapes": list(SHAPE_TYPES),
         "command_segments": list(SEGMENT_TYPES),
         "aircraft": _aircraft(),
+        "scenarios": {"directory": str(SCENARIOS_DIR), "names": shipped_scenario_names()},
     }
     what = args.what
     if what in ("controllers", "channels"):
@@ -767,24 +804,8 @@ def cmd_list(args: argparse.Namespace, argv: Sequence[str]) -> int:
     if args.json:
         print(json.dumps(info, indent=2))
         return EXIT_OK
-    from rich.console import Console
-
-    console = Console()
-    for section, value in info.items():
-        console.print(f"[bold]{section}[/bold]")
-        if isinstance(value, dict):
-            for k, v in value.items():
-                if isinstance(v, dict):
-                    console.print(f"  [cyan]{k}[/cyan]")
-                    for kk, vv in v.items():
-                        if isinstance(vv, dict):
-                            vv = [f"{a} [{b}]" for a, b in vv.items()]
-                        console.print(f"    {kk}: {', '.join(map(str, vv)) if isinstance(vv, list) else vv}",
-                                      markup=False)
-                else:
-                    console.print(f"  {k}: {', '.join(map(str, v)) if isinstance(v, list) else v}")
-        else:
-            console.print("  " + (", ".join(map(str, value)) or "(none)"))
+    for line in _list_lines(info):  # plain lines, never wrapped: the output is read by eye and by grep
+        print(line)
     return EXIT_OK
 
 
@@ -826,7 +847,7 @@ def build_parser() -> argparse.ArgumentParser:
     add_tele = tele.add_cli_arguments if tele is not None else None
 
     def flying(sp: argparse.ArgumentParser) -> None:
-        sp.add_argument("scenario", help="scenario YAML file")
+        sp.add_argument("scenario", help="scenario YAML file, or a shipped scenario's name (aftc-flight list scenarios)")
         sp.add_argument("--out", metavar="DIR", help="run directory (default runs/<scenario>-<UTC time>/)")
         sp.add_argument("--seed", type=int, help="override the scenario's seed")
         sp.add_argument("--duration", type=float, metavar="S", help="stop after S simulated seconds (shorter runs only)")
@@ -877,10 +898,21 @@ def build_parser() -> argparse.ArgumentParser:
     li = sub.add_parser("list", help="plants, controllers, channels, fault modes, aircraft")
     li.add_argument("what", nargs="?", default="all",
                     choices=["all", "plants", "controllers", "channels", "fault_modes", "fault_shapes",
-                             "command_segments", "aircraft"])
+                             "command_segments", "aircraft", "scenarios"])
     li.add_argument("--json", action="store_true", help="machine-readable output")
     li.set_defaults(func=cmd_list)
     return p
+
+
+def _shipped(arg: str) -> str:
+    """A scenario argument as given, or the shipped scenario it names when no such file exists
+    (``paper/aileron_triangle`` works from an installed wheel; ``aftc-flight list scenarios``)."""
+    from aftc_flight.data import shipped_scenario
+
+    if os.path.exists(arg):
+        return arg
+    found = shipped_scenario(arg)
+    return str(found) if found is not None else arg
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -888,6 +920,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     parser = build_parser()
     args = parser.parse_args(argv)
+    if getattr(args, "scenario", None) is not None:
+        args.scenario = _shipped(args.scenario)
+    if getattr(args, "scenarios", None) is not None:
+        args.scenarios = [_shipped(a) for a in args.scenarios]
     try:
         return int(args.func(args, argv))
     except BadInput as exc:

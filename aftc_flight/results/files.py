@@ -218,12 +218,19 @@ def results_document(
     run_info: Mapping[str, Any],
     status: str,
     tool_version: str = "unknown",
+    worst_controller_status: str | None = None,
 ) -> dict[str, Any]:
-    """Assemble ``results.json`` (``run_info`` holds everything that changes between identical runs)."""
+    """Assemble ``results.json`` (``run_info`` holds everything that changes between identical runs).
+
+    ``status`` is the command's outcome (what its exit code says); ``worst_controller_status`` the worst
+    of the controllers' own statuses (``ok`` / ``diverged`` / ``crashed`` / ``error`` / ``interrupted``),
+    so a comparison in which a baseline lost control is ``ok`` with ``diverged`` beside it.
+    """
     return {
         "schema_version": RESULTS_SCHEMA_VERSION,
         "tool": {"name": "aftc-flight", "version": tool_version},
         "status": status,
+        "worst_controller_status": worst_controller_status or status,
         "scenario": json_ready(dict(scenario_info)),
         "controllers": {k: dict(v) for k, v in entries.items()},
         "not_run": list(not_run),

@@ -70,11 +70,15 @@ def test_diverged_run_exit_3_and_results_kept(fake, make_scenario, tmp_path):
     out = tmp_path / "o"
     sc = str(make_scenario("diverge"))
     assert cli.main(["run", sc, "--out", str(tmp_path / "r"), "--quiet"]) == cli.EXIT_ABNORMAL
+    assert _results(tmp_path / "r")["status"] == "diverged"  # run: exit 3, and the file says why
     assert cli.main(["compare", sc, "--out", str(tmp_path / "c"), "--quiet"]) == cli.EXIT_OK  # a result
-    assert _results(tmp_path / "c")["status"] == "diverged"
+    # the file agrees with the exit code: the comparison is ok, the controller's own status diverged
+    compared = _results(tmp_path / "c")
+    assert compared["status"] == "ok" and compared["worst_controller_status"] == "diverged"
+    assert compared["controllers"]["lqr"]["status"] == "diverged"
     assert cli.main(["compare", sc, "--out", str(out), "--quiet", "--strict"]) == cli.EXIT_ABNORMAL
     doc = _results(out)
-    assert doc["status"] == "diverged"
+    assert doc["status"] == "diverged" and doc["worst_controller_status"] == "diverged"
     entry = doc["controllers"]["lqr"]
     assert entry["status"] == "diverged" and entry["status_time_s"] == pytest.approx(2.0)
     assert entry["timeseries_rows"] == 201
