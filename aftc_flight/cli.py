@@ -165,14 +165,20 @@ def _overall(statuses: Sequence[str], interrupted: bool, fail_on: Sequence[str])
 
 
 class _Progress:
-    """tqdm bar over simulated seconds (disabled with --quiet or when stderr is not a terminal)."""
+    """tqdm bar over simulated seconds in a terminal; piped, one line when the flight starts and one
+    when it ends (nothing with --quiet)."""
 
     def __init__(self, duration_s: float, label: str, quiet: bool) -> None:
         from tqdm import tqdm
 
-        self._bar = tqdm(total=round(duration_s, 3), desc=label, unit="s", disable=quiet or not sys.stderr.isatty(),
+        tty = sys.stderr.isatty()
+        self._bar = tqdm(total=round(duration_s, 3), desc=label, unit="s", disable=quiet or not tty,
                          leave=False, bar_format="{desc}: {percentage:3.0f}%|{bar}| {n:.1f}/{total:.1f} s sim [{elapsed}<{remaining}]")
         self._last = 0.0
+        self._lines = not quiet and not tty
+        self._label, self._t0 = label, time.perf_counter()
+        if self._lines:
+            print(f"aftc-flight: {label}: flying {duration_s:g} s of simulated time", file=sys.stderr, flush=True)
 
     def __call__(self, t_s: float) -> None:
         t = min(float(t_s), self._bar.total)
@@ -182,6 +188,10 @@ class _Progress:
 
     def close(self) -> None:
         self._bar.close()
+        if self._lines:
+            print(f"aftc-flight: {self._label}: {self._last:.1f} s flown in {time.perf_counter() - self._t0:.1f} s",
+                  file=sys.stderr, flush=True)
+            self._lines = False
 
 
 # ------------------------------------------------------------------------------------------ flying
@@ -266,61 +276,67 @@ def fly(
         raise
     write("running")
     interrupted = False
-    for i, ctrl in enumerate(controllers):
-        if stop.is_set() or interrupted:
-            not_run.extend(controllers[i:])
-            break
-        salvage = SalvageSink()
-        if i == 0:
-            sinks = [salvage] + list(first_sinks)
-        else:
+    compiling = contextlib.ExitStack()
+    if not quiet and engine != "python":  # a first run compiles the kernels: say so while it happens
+        from aftc_flight.compile_notice import announce_compilation
+
+        compiling.enter_context(announce_compilation(lambda text: _err(quiet, f"aftc-flight: {text}")))
+    with compiling:
+        for i, ctrl in enumerate(controllers):
+            if stop.is_set() or interrupted:
+                not_run.extend(controllers[i:])
+                break
+            salvage = SalvageSink()
+            if i == 0:
+                sinks = [salvage] + list(first_sinks)
+            else:
+                try:
+                    sinks = [salvage] + (extra_sinks(ctrl) if extra_sinks else [])
+                except Exception as exc:  # a telemetry sink that cannot start must not lose the runs so far
+                    _err(quiet, f"aftc-flight: {ctrl}: telemetry off for this run: {exc}")
+                    sinks = [salvage]
+            bar = _Progress(scenario.duration_s, ctrl, quiet)
+            t0 = time.perf_counter()
             try:
-                sinks = [salvage] + (extra_sinks(ctrl) if extra_sinks else [])
-            except Exception as exc:  # a telemetry sink that cannot start must not lose the runs so far
-                _err(quiet, f"aftc-flight: {ctrl}: telemetry off for this run: {exc}")
-                sinks = [salvage]
-        bar = _Progress(scenario.duration_s, ctrl, quiet)
-        t0 = time.perf_counter()
-        try:
-            result = runner.run(scenario, ctrl, seed=seed, sinks=sinks, should_stop=stop.is_set, progress=bar,
-                                **engine_kwargs(engine))
-        except KeyboardInterrupt:
-            interrupted = True
-            result = salvage.salvage(scenario_name=scenario.name, plant=scenario.plant, controller=ctrl,
-                                     status=STATUS_INTERRUPTED, message="interrupted (second signal)",
-                                     wall_time_s=time.perf_counter() - t0)
-        except Exception as exc:  # a bug in a plant or controller: keep what it computed
-            result = salvage.salvage(scenario_name=scenario.name, plant=scenario.plant, controller=ctrl,
-                                     status=STATUS_ERROR, message=f"runner raised {type(exc).__name__}: {exc}",
-                                     wall_time_s=time.perf_counter() - t0)
-            _err(quiet, f"aftc-flight: {ctrl}: {result.message}")
-        finally:
-            bar.close()
-        wall = time.perf_counter() - t0
-        complete = result.sim_time_s >= scenario.duration_s - 1.5 * scenario.dt_s
-        if stop.is_set() and result.status == STATUS_OK and not complete:
-            result.status, result.message = STATUS_INTERRUPTED, f"stopped by {stop.signal_name}"
-            result.status_time_s = result.sim_time_s
-        if result.status == STATUS_INTERRUPTED:
-            interrupted = True
-        with stop.holding():
-            ts_file = None
-            rows = 0
-            if scenario.outputs.timeseries == "csv":
-                ts_file = timeseries_name(ctrl)
-                rows = write_timeseries_csv(out_dir / ts_file, result, scenario.outputs.decimation)
-            entries[ctrl] = controller_entry(result, ts_file, rows, salvage.meta)
-            run_info["wall_time_s"][ctrl] = round(wall, 3)
-            run_info["engine"][ctrl] = getattr(result, "engine", "python")
-            if salvage.meta is not None:
-                thresholds[ctrl] = dict(salvage.meta.thresholds)
-                fdi_channels[ctrl] = tuple(salvage.meta.fdi_channels)
-            results.append(result)
-            write(_overall([r.status for r in results], False, fail_on) if i + 1 < len(controllers) else "running")
-        if not quiet and result.status != STATUS_OK:
-            _err(quiet, f"aftc-flight: {ctrl}: {result.status}"
-                        + (f" at t = {result.status_time_s:.3f} s" if result.status_time_s is not None else "")
-                        + (f": {result.message}" if result.message else ""))
+                result = runner.run(scenario, ctrl, seed=seed, sinks=sinks, should_stop=stop.is_set, progress=bar,
+                                    **engine_kwargs(engine))
+            except KeyboardInterrupt:
+                interrupted = True
+                result = salvage.salvage(scenario_name=scenario.name, plant=scenario.plant, controller=ctrl,
+                                         status=STATUS_INTERRUPTED, message="interrupted (second signal)",
+                                         wall_time_s=time.perf_counter() - t0)
+            except Exception as exc:  # a bug in a plant or controller: keep what it computed
+                result = salvage.salvage(scenario_name=scenario.name, plant=scenario.plant, controller=ctrl,
+                                         status=STATUS_ERROR, message=f"runner raised {type(exc).__name__}: {exc}",
+                                         wall_time_s=time.perf_counter() - t0)
+                _err(quiet, f"aftc-flight: {ctrl}: {result.message}")
+            finally:
+                bar.close()
+            wall = time.perf_counter() - t0
+            complete = result.sim_time_s >= scenario.duration_s - 1.5 * scenario.dt_s
+            if stop.is_set() and result.status == STATUS_OK and not complete:
+                result.status, result.message = STATUS_INTERRUPTED, f"stopped by {stop.signal_name}"
+                result.status_time_s = result.sim_time_s
+            if result.status == STATUS_INTERRUPTED:
+                interrupted = True
+            with stop.holding():
+                ts_file = None
+                rows = 0
+                if scenario.outputs.timeseries == "csv":
+                    ts_file = timeseries_name(ctrl)
+                    rows = write_timeseries_csv(out_dir / ts_file, result, scenario.outputs.decimation)
+                entries[ctrl] = controller_entry(result, ts_file, rows, salvage.meta)
+                run_info["wall_time_s"][ctrl] = round(wall, 3)
+                run_info["engine"][ctrl] = getattr(result, "engine", "python")
+                if salvage.meta is not None:
+                    thresholds[ctrl] = dict(salvage.meta.thresholds)
+                    fdi_channels[ctrl] = tuple(salvage.meta.fdi_channels)
+                results.append(result)
+                write(_overall([r.status for r in results], False, fail_on) if i + 1 < len(controllers) else "running")
+            if not quiet and result.status != STATUS_OK:
+                _err(quiet, f"aftc-flight: {ctrl}: {result.status}"
+                            + (f" at t = {result.status_time_s:.3f} s" if result.status_time_s is not None else "")
+                            + (f": {result.message}" if result.message else ""))
 
     status = _overall([r.status for r in results], interrupted or bool(not_run), fail_on)
     run_info["wall_time_s"]["total"] = round(sum(v for v in run_info["wall_time_s"].values()), 3)

@@ -257,7 +257,8 @@ class JSBSimPlant:
                 self._tmp = tempfile.TemporaryDirectory(prefix="aftc_yf22_")
                 root = write_aircraft(self._tmp.name, self.data, dt_s)
             _set_static_debug_level(jsbsim, 1 if verbose else 0)
-            fdm = jsbsim.FGFDMExec(None)
+            # the aircraft directory is JSBSim's root too: nothing is read from jsbsim's own package data
+            fdm = jsbsim.FGFDMExec(str(root))
             fdm.set_debug_level(max(int(debug_level), 1) if verbose else int(debug_level))
             fdm.set_aircraft_path(str(root))
             fdm.set_dt(float(dt_s))

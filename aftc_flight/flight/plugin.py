@@ -1,8 +1,11 @@
 """Plug-in use: attach a fault-tolerant controller to a JSBSim ``FGFDMExec`` you already run.
 
-For a script or a gym-style environment that owns the simulation loop and loaded ``wvu_yf22``::
+For a script or a gym-style environment that owns the simulation loop and loaded ``wvu_yf22``
+(:func:`yf22_fdm` makes one, trimmed, the way the runner does; or load it yourself with
+``fdm.set_aircraft_path(str(aftc_flight.airframe.AIRCRAFT_DIR))`` before ``load_model("wvu_yf22")``)::
 
-    from aftc_flight.flight.plugin import FTCAutopilot
+    from aftc_flight.flight.plugin import FTCAutopilot, yf22_fdm
+    fdm = yf22_fdm(airspeed_mps=41.0, altitude_m=300.0)
     ap = FTCAutopilot(fdm)                      # active FTC by default; reads the current state
     for k in range(n):
         ap.set_command(mu_deg=20.0)             # bank, alpha, beta, airspeed setpoints (None = hold)
@@ -22,16 +25,38 @@ import math
 import numpy as np
 
 from ..airframe.data import GANGED_TO_SURFACES, SURFACES
+from ..airframe.jsbsim_plant import PILOT_PROPS
+from ..airframe.xmlgen import DESIGN_DT_S
 from ..controllers.allocation import AllocatorConfig
 from ..controllers.interface import ControlOutput, FlightCommand
 from .guidance import OnlinePrefilter
 from .onboard import AirframeOnboard
-from ..airframe.jsbsim_plant import PILOT_PROPS
 from .plant import JSBSimIO
 from .runner import build_controller
 from .sensors import SensorModel
 
+__all__ = ["FTCAutopilot", "yf22_fdm"]
+
 D2R = math.pi / 180.0
+
+
+def yf22_fdm(*, airspeed_mps: float = 41.0, altitude_m: float = 300.0, heading_deg: float = 0.0,
+             dt_s: float = DESIGN_DT_S, trim: bool = True):
+    """A new ``jsbsim.FGFDMExec`` with the ``wvu_yf22`` aircraft loaded at ``dt_s``, its initial
+    conditions set (wings level, engine running) and, with ``trim``, trimmed for level flight: the
+    same set-up as a scenario's ``initial`` section. The caller owns and steps it.
+
+    Raises
+    ------
+    ValueError
+        ``dt_s`` out of range, or the trim cannot be reached at this airspeed and altitude.
+    """
+    io = JSBSimIO.create(dt_s)
+    try:
+        io.start(float(airspeed_mps), float(altitude_m), math.radians(heading_deg), 0.0, 0.0, bool(trim))
+    except RuntimeError as exc:
+        raise ValueError(str(exc)) from None
+    return io.plant.fdm
 
 
 class FTCAutopilot:
@@ -43,17 +68,27 @@ class FTCAutopilot:
         Loaded with the ``wvu_yf22`` aircraft, initial conditions run (trimmed or not).
     controller : str
         ``active-ftc`` (default), ``ndi``, ``indi`` or ``adaptive-ftc``.
-    limit_deg : float, optional
-        Surface clip limit the controller assumes (default: the aircraft's current clip limits).
     sensors : SensorModel, optional
-        Default: ideal, noise-free.
+        Default: ideal, noise-free (the surface travel the controller assumes is the aircraft's
+        clip limits as loaded).
     model_error : dict, optional
         Scenario-style ``model_error`` factors of the onboard model.
+    seed : int
+        Seed of the default sensor model's random generator (used only when it draws noise).
+
+    ``reset()`` starts again from the FDM's current state (after the caller re-ran its initial
+    conditions, or to forget everything the FDI has learned).
     """
 
     def __init__(self, fdm, controller: str = "active-ftc", *, sensors: SensorModel | None = None,
                  model_error: dict | None = None, seed: int = 0) -> None:
+        self._name, self._model_error, self._seed, self._given_sensors = controller, model_error, seed, sensors
         self.io = JSBSimIO.attach(fdm)
+        self.dt_s = float(fdm.get_delta_t())
+        self.reset()
+
+    def reset(self) -> None:
+        """Read the FDM's current state and start the controller, prefilter and events afresh."""
         # the controller owns the surfaces: fold JSBSim's normalised pilot/trim commands into the
         # per-surface commands (what the surfaces are at now, less any bias the caller applied)
         p = self.io.plant
@@ -63,13 +98,13 @@ class FTCAutopilot:
             p.set(prop, 0.0)
         p.set_surface_commands(pos - bias)
         self.io._last = p.truth()
-        self.dt_s = float(fdm.get_delta_t())
-        model = AirframeOnboard(**(model_error or {}))
+        model = AirframeOnboard(**(self._model_error or {}))
         data = model.data
-        self.sensors = sensors or SensorModel(self.dt_s, {}, {}, "ideal", np.random.default_rng(seed))
+        self.sensors = self._given_sensors or SensorModel(self.dt_s, {}, {}, "ideal",
+                                                          np.random.default_rng(self._seed))
         alloc = AllocatorConfig(SURFACES, GANGED_TO_SURFACES, self.io.nominal_min, self.io.nominal_max,
                                 np.ones(len(SURFACES)))
-        self.controller = build_controller(controller, model, alloc, self.dt_s, self.sensors, data,
+        self.controller = build_controller(self._name, model, alloc, self.dt_s, self.sensors, data,
                                            rate_radps=data.rate_limit_dps * D2R)
         truth = self.io.truth()
         self.sensors.reset(truth)
