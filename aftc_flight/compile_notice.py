@@ -15,7 +15,7 @@ from typing import Callable, Iterator
 
 __all__ = ["announce_compilation"]
 
-START_TEXT = ("compiling the numba kernels (once per machine and per aftc-flight version; about a minute "
+START_TEXT = ("compiling the numba kernels (once per machine, and again after an update; about a minute "
               "on 2 cores; later runs load them from numba's cache)...")
 
 

@@ -5,7 +5,8 @@ of signals per step to the sinks, polls ``should_stop``, calls ``progress``, ret
 metrics. What it does is chosen by words in the scenario's ``description``:
 
 ``diverge``  status ``diverged`` at t = duration/2;  ``raise``  raises RuntimeError at t = duration/2;
-``slow``     sleeps 2 ms per step (to be interrupted by a signal in a test).
+``slow``     sleeps 2 ms per step (to be interrupted by a signal in a test);
+``compile``  compiles a new numba function before flying (as a first run compiles the kernels).
 """
 
 from __future__ import annotations
@@ -20,7 +21,11 @@ NAMES = ("alpha_deg", "alpha_cmd_deg", "fault_true_aileron_deg", "fault_est_aile
          "surf_pos_rudder_deg")
 
 
-def run(scenario, controller, *, seed, sinks=(), should_stop=lambda: False, progress=None):
+def run(scenario, controller, *, seed, sinks=(), should_stop=lambda: False, progress=None, engine=None):
+    if "compile" in scenario.description:
+        import numba
+
+        numba.njit(cache=False)(lambda x: x + 1.0)(1.0)  # a fresh function: numba compiles it now
     rng = np.random.default_rng(seed)
     dt = scenario.dt_s
     n = int(round(scenario.duration_s / dt)) + 1
