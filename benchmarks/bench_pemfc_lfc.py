@@ -1,7 +1,7 @@
 """Speed and figures of the side module: each shipped 20 s PEMFC / LFC scenario, each controller, both engines.
 
 Prints, per scenario and controller, the wall time of ``runner.run`` (set-up, loop, metrics: the
-whole call), the real-time factor (simulated / wall time; the issue asks >= 1000x) and us/step for
+whole call), the real-time factor (simulated / wall time) and us/step for
 the Python reference loop (``engine="python"``) and the compiled engine (``engine="compiled"``,
 the default), with the compiled engine also timed the way the CLI calls it (its ``SalvageSink``, a ``should_stop``
 and a progress callback: 0.1 s chunks, the rows handed over as blocks). The numba compile time is measured separately: first call

@@ -3,10 +3,10 @@
 Usage: ``python scripts/realistic_table.py [-j N] [--no-paired] [scenario.yaml ...]`` (default: every file
 of scenarios/realistic/, 2 worker processes).
 
-Table 1 (the headline, on which the issue-4 criterion "active FTC ≤ 0.5 × NDI" is judged): per
+Table 1 (the headline: does the active FTC at least halve NDI's error, act/ndi ≤ 0.5?): per
 scenario, status and plain RMSE (deg, seed eq. 4.31, against the command) on the faulted axis for
 active FTC / NDI / INDI / adaptive FTC, the active-FTC/NDI ratio, the active FTC's detection delay per
-faulted channel (with the largest true fault in deg: the issue's delay item is for faults >= 3°), its
+faulted channel (with the largest true fault in deg: a delay means little for a fault under 3°), its
 false alarms, and the surfaces it declared failed. The fault-free flight reports the worst axis.
 
 Table 2 (explains table 1; ``--no-paired`` skips it): each controller also flies the scenario's
@@ -139,7 +139,8 @@ def main(argv: list[str] | None = None) -> int:
             notes.append(f"{Path(p).stem}: INDI beats active FTC on {axis[:-4]} "
                          f"({v['indi']:.4f} < {v['active-ftc']:.4f} deg)")
     print("* = lost control (RMSE up to the loss). Plain RMSE (4.31) in deg on the faulted axis "
-          "(fault-free: worst axis); issue-4 target act/ndi <= 0.5 (judged on this plain ratio). "
+          "(fault-free: worst axis); act/ndi = active FTC's RMSE over NDI's (<= 0.5: the active FTC at least "
+          "halves NDI's error). "
           "pair a/n: the same ratio of the paired deviation RMSE (table below).")
     for n in notes:
         print("note: " + n)

@@ -6,8 +6,8 @@ below, the scenarios' own seed 7, 2 worker processes).
 Each family is one shipped scenario of ``scenarios/realistic/`` with its fault's size swept (nothing
 else changes: same turbulence, noise, model error, commands, gains and thresholds, which are chosen
 once for the plant). Per size the table prints the plain RMSE (seed eq. 4.31, deg, against the
-command) on the faulted axis for active FTC / NDI / INDI, the active/NDI ratio (the issue-4 criterion
-is ``<= 0.5``), whether each controller stayed in control (``*`` = lost control, RMSE up to the loss),
+command) on the faulted axis for active FTC / NDI / INDI, the active/NDI ratio (at most
+``0.5`` when the active FTC halves NDI's error), whether each controller stayed in control (``*`` = lost control, RMSE up to the loss),
 and the active FTC's detection delay. The last line of a family says from which size on the ratio
 stays at or below 0.5 ("halves NDI from"), or that it never does in the swept range.
 
