@@ -57,6 +57,15 @@ build_sinks(rerun, mavlink, mavlink_key, speed, out_dir, controller, *, scenario
 add_cli_arguments(parser), cli_sinks(args, *, out_dir, controller, scenario) -> list[Sink]
     The CLI hooks (``--rerun MODE --mavlink URL --mavlink-key FILE --mavlink-sysid N --mavlink-remote
     --speed X``); ``compare`` gets ``telemetry_<controller>.rrd/.tlog`` with a shared recording id.
+    ``--rerun spawn`` where no viewer can start (no display, no or a broken ``rerun`` executable, a
+    viewer that does not listen) saves ``DIR/telemetry.rrd`` instead, with one warning line on stderr,
+    unpaced (:func:`.rerun_sink.spawn_unavailable_reason`, :class:`.rerun_sink.ViewerUnavailable`).
+written_files(sinks) -> list[Path]
+    After a run: the files its sinks wrote (``.rrd``, ``.tlog``; each sink's ``written_files()``).
+injected_faults(sinks) -> list[dict]
+    After a run: the faults injected at run time (MAV_CMD_INJECT_FAILURE) as results.json ``faults``
+    entries in scenario terms with ``"source": "mavlink"`` (``MavlinkSink.injected_faults()``,
+    :meth:`.mavlink_inject.InjectionRecord.fault_entry`).
 parse_rerun_option(text) -> (mode, url)
     ``save | spawn | connect [URL] | off``.
 RerunSink(mode, *, path, url, recording_id, controllers, flush_every_s, ...)
@@ -98,8 +107,9 @@ TelemetryError
 """
 
 from .errors import TelemetryError
-from .factory import DEFAULT_MAVLINK_URL, add_cli_arguments, build_sinks, cli_sinks, parse_rerun_option
-from .mavlink_inject import InjectionSettings, map_inject_failure
+from .factory import (
+    DEFAULT_MAVLINK_URL, add_cli_arguments, build_sinks, cli_sinks, injected_faults, parse_rerun_option, written_files,
+)
 from .pacer import Pacer
 from .replay import SyntheticFlight, replay_result
 from .signing import load_key
@@ -107,10 +117,14 @@ from .tlog import TlogWriter
 
 
 def __getattr__(name: str):  # lazy: importing the package must not import rerun or pymavlink
-    if name in ("RerunSink", "recording_id_for"):
+    if name in ("RerunSink", "recording_id_for", "ViewerUnavailable", "spawn_unavailable_reason"):
         from . import rerun_sink
 
         return getattr(rerun_sink, name)
+    if name in ("InjectionSettings", "map_inject_failure", "InjectionRecord"):
+        from . import mavlink_inject  # takes its enum values from pymavlink's dialect
+
+        return getattr(mavlink_inject, name)
     if name in ("MavlinkSink", "DEFAULT_RATES_HZ", "RUNTIME_LINK_PLANTS", "runtime_link_faults"):
         from . import mavlink_link
 
@@ -122,5 +136,6 @@ __all__ = [
     "DEFAULT_MAVLINK_URL", "DEFAULT_RATES_HZ", "InjectionSettings", "MavlinkSink", "Pacer", "RerunSink",
     "RUNTIME_LINK_PLANTS", "runtime_link_faults",
     "SyntheticFlight", "TelemetryError", "TlogWriter", "add_cli_arguments", "build_sinks", "cli_sinks", "load_key", "map_inject_failure",
-    "parse_rerun_option", "recording_id_for", "replay_result",
+    "parse_rerun_option", "recording_id_for", "replay_result", "written_files", "injected_faults",
+    "InjectionRecord", "ViewerUnavailable", "spawn_unavailable_reason",
 ]

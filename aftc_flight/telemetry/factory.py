@@ -5,7 +5,7 @@ from __future__ import annotations
 import math
 import sys
 from pathlib import Path
-from typing import Any, Sequence
+from typing import Any, Callable, Sequence
 
 from ..runtime import Sink
 from .errors import TelemetryError
@@ -38,6 +38,16 @@ LIVE_FLUSH_S = 0.25
 SAVE_FLUSH_S = 10.0
 
 
+def _warn_stderr(text: str) -> None:
+    print(text, file=sys.stderr, flush=True)
+
+
+def spawn_fallback_warning(reason: str, path: Path | str) -> str:
+    """The one warning line of a ``--rerun spawn`` that saves to ``path`` instead (``reason``: why)."""
+    return (f"aftc-flight: warning: --rerun spawn: cannot start a Rerun viewer: {reason}; saving the "
+            f"recording to {path} instead (as --rerun save; open it with `rerun {path}`), not paced to wall time")
+
+
 def build_sinks(
     rerun: str | None,
     mavlink: str | None,
@@ -53,6 +63,8 @@ def build_sinks(
     component_id: int = 1,
     allow_remote: bool = False,
     failure_injection_enabled: bool = True,
+    warn: Callable[[str], None] | None = _warn_stderr,
+    spawn_fallback_path: str | None = None,
 ) -> list[Sink]:
     """Build the telemetry sinks of one run (pass them to ``runner.run(..., sinks=...)``).
 
@@ -81,13 +93,25 @@ def build_sinks(
     file_stem : str
         ``telemetry`` for ``run``; for ``compare`` with one output directory use e.g.
         ``f"telemetry_{controller}"``.
+    warn : callable or None
+        Receives the one-line warning of a ``spawn`` that falls back to a file (default: printed on
+        stderr); None = silent.
+    spawn_fallback_path : str, optional
+        How that warning names the file (``compare`` gives ``DIR/telemetry_<controller>.rrd``); default
+        the file's path.
+
+    ``spawn`` on a machine where a viewer cannot start (no display, no or a broken ``rerun`` executable,
+    or a spawned viewer that does not listen: :class:`.rerun_sink.ViewerUnavailable`) saves the recording
+    to ``out_dir/<file_stem>.rrd`` as ``save`` would, with one warning line saying why and where, and
+    without the 1x pacing of a live viewer (a MAVLink link or ``speed`` still pace). Nothing is spawned
+    or connected then, so no gRPC errors follow.
 
     Returns
     -------
     list of Sink
         Rerun, MAVLink, then the Pacer (last, so it sleeps after the others have sent).
     """
-    from .rerun_sink import RerunSink, recording_id_for
+    from .rerun_sink import RerunSink, ViewerUnavailable, recording_id_for
 
     out_dir = Path(out_dir)
     mode, url = parse_rerun_option(rerun)
@@ -98,14 +122,23 @@ def build_sinks(
     if speed is not None and (not isinstance(speed, (int, float)) or not math.isfinite(speed) or speed <= 0):
         raise TelemetryError(f"--speed must be a positive number, got {speed!r}")
     sinks: list[Sink] = []
-    live = mode in ("spawn", "connect") or bool(mavlink)
+    rrd = out_dir / f"{file_stem}.rrd"
+
+    def rerun_sink(m: str) -> RerunSink:
+        return RerunSink(
+            m, path=rrd if m == "save" else None, url=url,
+            recording_id=recording_id_for(out_dir, scenario_name), controllers=controllers,
+            flush_every_s=LIVE_FLUSH_S if m in ("spawn", "connect") else SAVE_FLUSH_S,
+        )
+
+    fallback: str | None = None
     try:
         if mode != "off":
-            sinks.append(RerunSink(
-                mode, path=out_dir / f"{file_stem}.rrd" if mode == "save" else None, url=url,
-                recording_id=recording_id_for(out_dir, scenario_name), controllers=controllers,
-                flush_every_s=LIVE_FLUSH_S if mode in ("spawn", "connect") else SAVE_FLUSH_S,
-            ))
+            try:
+                sinks.append(rerun_sink(mode))
+            except ViewerUnavailable as exc:  # spawn: no viewer can start here, or it did not come up
+                fallback, mode = exc.reason, "save"
+                sinks.append(rerun_sink(mode))
         if mavlink:
             from .mavlink_link import MavlinkSink
             from .signing import load_key
@@ -122,6 +155,9 @@ def build_sinks(
             if close is not None:
                 close()
         raise
+    if fallback is not None and warn is not None:
+        warn(spawn_fallback_warning(fallback, spawn_fallback_path or rrd))
+    live = mode in ("spawn", "connect") or bool(mavlink)
     pace = speed if speed is not None else (1.0 if live else None)
     if pace is not None:
         sinks.append(Pacer(pace))
@@ -133,7 +169,8 @@ def add_cli_arguments(parser: Any) -> None:
     g = parser.add_argument_group("telemetry")
     g.add_argument("--rerun", metavar="MODE", default=None,
                    help="Rerun recording: save (DIR/telemetry.rrd; the default with --mavlink), spawn "
-                        "(start a viewer), connect or connect=URL (a running viewer), off (default otherwise)")
+                        "(start a viewer; where none can start, e.g. headless, saves DIR/telemetry.rrd "
+                        "instead with a warning), connect or connect=URL (a running viewer), off (default otherwise)")
     g.add_argument("--mavlink", metavar="URL", default=None,
                    help=f"MAVLink 2 vehicle link, e.g. {DEFAULT_MAVLINK_URL} (QGroundControl/MAVProxy), "
                         "udpin:127.0.0.1:14551, tcpin:127.0.0.1:5760; loopback only unless --mavlink-remote")
@@ -167,9 +204,49 @@ def cli_sinks(args: Any, *, out_dir: Path, controller: str, scenario: Any) -> li
             getattr(args, "speed", None), Path(out_dir), controller, scenario_name=getattr(scenario, "name", ""),
             controllers=ctrls, file_stem=f"telemetry_{controller}" if compare else "telemetry",
             system_id=getattr(args, "mavlink_sysid", 1), allow_remote=bool(getattr(args, "mavlink_remote", False)),
+            warn=_once_per_command(args),
+            spawn_fallback_path=str(Path(out_dir) / "telemetry_<controller>.rrd") if compare else None,
         )
     except TelemetryError as exc:
         raise _cli_bad_input()(f"aftc-flight: {exc}") from None
+
+
+def _once_per_command(args: Any) -> Callable[[str], None]:
+    """A ``warn`` that prints the spawn fallback once per parsed command (``compare`` builds the sinks
+    once per controller; the line names the per-controller files)."""
+
+    def warn(text: str) -> None:
+        if not getattr(args, "_rerun_fallback_warned", False):
+            try:
+                args._rerun_fallback_warned = True
+            except AttributeError:  # a read-only namespace: warn every time
+                pass
+            _warn_stderr(text)
+
+    return warn
+
+
+def written_files(sinks: Sequence[Any]) -> list[Path]:
+    """The files the telemetry sinks of a finished run wrote (``.rrd`` recordings, ``.tlog`` logs), in
+    sink order: each sink's ``written_files()`` (sinks without it are skipped, e.g. the Pacer)."""
+    out: list[Path] = []
+    for s in sinks:
+        get = getattr(s, "written_files", None)
+        if get is not None:
+            out.extend(Path(p) for p in get())
+    return out
+
+
+def injected_faults(sinks: Sequence[Any]) -> list[dict[str, Any]]:
+    """The faults injected at run time through the sinks of a finished run (MAVLink
+    MAV_CMD_INJECT_FAILURE), as results.json ``faults`` entries with ``"source": "mavlink"``: each sink's
+    ``injected_faults()`` (see :meth:`.mavlink_inject.InjectionRecord.fault_entry`)."""
+    out: list[dict[str, Any]] = []
+    for s in sinks:
+        get = getattr(s, "injected_faults", None)
+        if get is not None:
+            out.extend(get())
+    return out
 
 
 def _cli_bad_input() -> type[Exception]:

@@ -2,8 +2,8 @@
 
 The mapping is a pure function: (unit, type, instance) and the vehicle's channels in, a MAV_RESULT, a
 list of :class:`aftc_flight.runtime.InjectedFault` and a one-line text out (the vehicle sends the text
-as STATUSTEXT after the COMMAND_ACK, for accepted and rejected commands alike). Numbers follow
-MAVLink's FAILURE_UNIT and FAILURE_TYPE enums.
+as STATUSTEXT after the COMMAND_ACK, for accepted and rejected commands alike). The enum values are
+pymavlink's (:mod:`.mavlink_dialect`); the numbers below are for reading only.
 
 Units
     ``SYSTEM_SERVO`` (102): instance *i* ≥ 1 is the surface on SERVO_OUTPUT_RAW ``servo{i}`` (YF-22:
@@ -35,6 +35,11 @@ Types (actuator → core mode; sensor → core mode)
     would inject nothing). With instance 0 every addressed channel gets its own link fault.
 Magnitudes are SI (rad, rad/s, m/s, s) or a gain / probability.
 
+Record of what was injected: :class:`InjectionRecord` (kept by ``MavlinkSink`` per accepted fault, with
+the simulated time the runner took it and the time a later ``OK`` cleared it);
+:meth:`InjectionRecord.fault_entry` describes it as a scenario fault (channel, mode, kind, a ``step``
+shape with ``start_s``/``end_s`` and the SI amplitude) plus ``"source": "mavlink"``.
+
 Results: ACCEPTED; DENIED for an addressable unit with a bad instance, non-integer or non-finite
 parameters, or a link magnitude that injects nothing; UNSUPPORTED for a unit or type this vehicle
 does not have. Every result carries its reason in ``InjectionDecision.text``.
@@ -44,33 +49,40 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Mapping, Sequence
+from typing import Any, Mapping, Sequence
 
 from ..core.modes import mode_from_mavlink
 from ..runtime import InjectedFault
 
-# MAVLink enum values (common.xml); literal so this module does not import pymavlink.
-MAV_RESULT_ACCEPTED = 0
-MAV_RESULT_TEMPORARILY_REJECTED = 1
-MAV_RESULT_DENIED = 2
-MAV_RESULT_UNSUPPORTED = 3
-MAV_RESULT_FAILED = 4
+from .mavlink_dialect import mavlink2 as _ml
 
-FAILURE_UNIT_SENSOR_GYRO = 0
-FAILURE_UNIT_SENSOR_MAG = 2
-FAILURE_UNIT_SENSOR_AIRSPEED = 8
-FAILURE_UNIT_SYSTEM_SERVO = 102
+# MAVLink enum values, from pymavlink's common dialect (never retyped here)
+MAV_CMD_INJECT_FAILURE = _ml.MAV_CMD_INJECT_FAILURE
 
-FAILURE_TYPE_OK = 0
-FAILURE_TYPE_OFF = 1
-FAILURE_TYPE_STUCK = 2
-FAILURE_TYPE_GARBAGE = 3
-FAILURE_TYPE_WRONG = 4
-FAILURE_TYPE_SLOW = 5
-FAILURE_TYPE_DELAYED = 6
-FAILURE_TYPE_INTERMITTENT = 7
+MAV_RESULT_ACCEPTED = _ml.MAV_RESULT_ACCEPTED
+MAV_RESULT_TEMPORARILY_REJECTED = _ml.MAV_RESULT_TEMPORARILY_REJECTED
+MAV_RESULT_DENIED = _ml.MAV_RESULT_DENIED
+MAV_RESULT_UNSUPPORTED = _ml.MAV_RESULT_UNSUPPORTED
+MAV_RESULT_FAILED = _ml.MAV_RESULT_FAILED
 
-_TYPE_NAMES = {0: "ok", 1: "off", 2: "stuck", 3: "garbage", 4: "wrong", 5: "slow", 6: "delayed", 7: "intermittent"}
+FAILURE_UNIT_SENSOR_GYRO = _ml.FAILURE_UNIT_SENSOR_GYRO
+FAILURE_UNIT_SENSOR_MAG = _ml.FAILURE_UNIT_SENSOR_MAG
+FAILURE_UNIT_SENSOR_AIRSPEED = _ml.FAILURE_UNIT_SENSOR_AIRSPEED
+FAILURE_UNIT_SYSTEM_SERVO = _ml.FAILURE_UNIT_SYSTEM_SERVO
+
+FAILURE_TYPE_OK = _ml.FAILURE_TYPE_OK
+FAILURE_TYPE_OFF = _ml.FAILURE_TYPE_OFF
+FAILURE_TYPE_STUCK = _ml.FAILURE_TYPE_STUCK
+FAILURE_TYPE_GARBAGE = _ml.FAILURE_TYPE_GARBAGE
+FAILURE_TYPE_WRONG = _ml.FAILURE_TYPE_WRONG
+FAILURE_TYPE_SLOW = _ml.FAILURE_TYPE_SLOW
+FAILURE_TYPE_DELAYED = _ml.FAILURE_TYPE_DELAYED
+FAILURE_TYPE_INTERMITTENT = _ml.FAILURE_TYPE_INTERMITTENT
+
+#: the failure types this vehicle knows, by their dialect name without ``FAILURE_TYPE_``, lower case
+_TYPE_NAMES = {v: _ml.enums["FAILURE_TYPE"][v].name[len("FAILURE_TYPE_"):].lower() for v in (
+    FAILURE_TYPE_OK, FAILURE_TYPE_OFF, FAILURE_TYPE_STUCK, FAILURE_TYPE_GARBAGE, FAILURE_TYPE_WRONG,
+    FAILURE_TYPE_SLOW, FAILURE_TYPE_DELAYED, FAILURE_TYPE_INTERMITTENT)}
 _SENSOR_UNITS: dict[int, tuple[str, ...]] = {
     FAILURE_UNIT_SENSOR_GYRO: ("p", "q", "r"),
     FAILURE_UNIT_SENSOR_MAG: ("psi",),
@@ -105,6 +117,131 @@ class InjectionDecision:
     result: int
     faults: tuple[InjectedFault, ...]
     text: str
+
+
+#: SI unit of each sensor channel's magnitude (scenario.model.CHANNEL_UNITS for the YF-22)
+_SENSOR_UNIT = {"p": "radps", "q": "radps", "r": "radps", "alpha": "rad", "beta": "rad", "phi": "rad",
+                "theta": "rad", "psi": "rad", "vt": "mps"}
+#: modes whose magnitude is a pure number (gain, fraction, probability) / a time (scenario.model)
+_DIMENSIONLESS_MODES = ("loss_of_effectiveness", "scale", "dropout", "float")
+_TIME_MODES = ("delay",)
+_LINK_MODES = ("delay", "dropout")
+#: units that scenario files spell in the amplitude key (``amplitude_rad``), and their display form
+_SUFFIXED = ("rad", "radps", "mps")
+_DISPLAY = {"rad": (180.0 / math.pi, "deg"), "radps": (180.0 / math.pi, "deg/s"), "mps": (1.0, "m/s"),
+            "s": (1.0, "s"), "": (1.0, "")}
+
+
+def magnitude_unit(channel: str, mode: str, *, servo_angles: bool = True) -> str:
+    """SI unit of an injected fault's magnitude: ``rad``, ``radps``, ``mps``, ``s`` or ``""`` (a gain,
+    fraction or probability, or a valve's native unit), as the scenario schema reads the amplitude of
+    the same fault (``aftc_flight.scenario.model``)."""
+    if mode in _DIMENSIONLESS_MODES:
+        return ""
+    if mode in _TIME_MODES:
+        return "s"
+    if channel in _SENSOR_UNIT:
+        return _SENSOR_UNIT[channel]
+    return "rad" if servo_angles else ""
+
+
+def _enum_name(enum: str, value: int) -> str:
+    entry = _ml.enums.get(enum, {}).get(value)
+    return entry.name if entry is not None else str(value)
+
+
+@dataclass
+class InjectionRecord:
+    """One fault injected at run time by MAV_CMD_INJECT_FAILURE and handed to the runner.
+
+    Attributes
+    ----------
+    channel : str
+        The scenario channel: a surface (``aileron_left``, ...; servo instance *i*) or a sensor (``p``,
+        ``psi``, ``vt``, ...).
+    mode : str
+        Core / scenario fault mode (``bias``, ``stuck``, ``hardover``, ``float``,
+        ``loss_of_effectiveness``, ``scale``, ``noise``, ``delay``, ``dropout``).
+    kind : str
+        ``actuator``, ``sensor`` or ``link`` (as a scenario fault's ``kind``).
+    magnitude : float
+        In SI, ``unit``.
+    unit : str
+        ``rad``, ``radps``, ``mps``, ``s`` or ``""`` (gain, fraction, probability).
+    start_s : float
+        Simulated time at which the runner took the injection (``poll_injections``); it flies it from
+        that step on (a measurement-link fault from the next measurement).
+    end_s : float or None
+        Simulated time of the ``FAILURE_TYPE_OK`` that cleared it; None = active to the end of the run.
+    failure_unit, failure_type, instance : int
+        The command's param1..3.
+    text : str
+        The STATUSTEXT answer (``inject wrong: servo 1 (aileron_left)``).
+    source : str
+        ``"mavlink"``.
+    refused : bool
+        The runner refused it (a ``status`` event on the channel at ``start_s``): it never flew.
+    """
+
+    channel: str
+    mode: str
+    kind: str
+    magnitude: float
+    unit: str
+    start_s: float
+    end_s: float | None = None
+    failure_unit: int = -1
+    failure_type: int = -1
+    instance: int = 0
+    text: str = ""
+    source: str = "mavlink"
+    refused: bool = False
+
+    @property
+    def label(self) -> str:
+        """``bias 5 deg on aileron_left`` (display units)."""
+        k, shown = _DISPLAY.get(self.unit, (1.0, self.unit))
+        mag = f" {self.magnitude * k:.6g}" + (f" {shown}" if shown else "")
+        if self.mode == "float":
+            mag = ""
+        return f"{self.mode}{mag} on {self.channel}"
+
+    def fault_entry(self) -> dict[str, Any]:
+        """JSON-ready description in scenario terms, for results.json ``faults``::
+
+            {"channel": "aileron_left", "mode": "bias", "kind": "actuator",
+             "shape": {"type": "step", "start_s": 12.3, "amplitude_rad": 0.0873, "end_s": 20.0},
+             "source": "mavlink", "magnitude": 0.0873, "unit": "rad", "start_s": 12.3, "end_s": 20.0,
+             "label": "bias 5 deg on aileron_left", "text": "inject wrong: servo 1 (aileron_left)",
+             "mavlink": {"command": "MAV_CMD_INJECT_FAILURE", "failure_unit": "FAILURE_UNIT_SYSTEM_SERVO",
+                         "failure_type": "FAILURE_TYPE_WRONG", "instance": 1}}
+
+        ``shape`` is what a scenario file would give for the same fault (amplitude key suffixed with the
+        SI unit for rad, rad/s and m/s, as ``dump_scenario`` writes it; ``end_s`` null = to the end).
+        """
+        amp_key = f"amplitude_{self.unit}" if self.unit in _SUFFIXED else "amplitude"
+        return {
+            "channel": self.channel, "mode": self.mode, "kind": self.kind,
+            "shape": {"type": "step", "start_s": self.start_s, amp_key: self.magnitude, "end_s": self.end_s},
+            "source": self.source, "magnitude": self.magnitude, "unit": self.unit,
+            "start_s": self.start_s, "end_s": self.end_s, "label": self.label, "text": self.text,
+            "mavlink": {"command": "MAV_CMD_INJECT_FAILURE",
+                        "failure_unit": _enum_name("FAILURE_UNIT", self.failure_unit),
+                        "failure_type": _enum_name("FAILURE_TYPE", self.failure_type),
+                        "instance": self.instance},
+        }
+
+
+def injection_record(fault: InjectedFault, t_s: float, *, servo_channels: Sequence[str],
+                     servo_angles: bool = True, failure_unit: int = -1, failure_type: int = -1,
+                     instance: int = 0, text: str = "") -> InjectionRecord:
+    """The :class:`InjectionRecord` of an accepted (non-clear) ``fault`` taken by the runner at ``t_s``."""
+    ch = fault.channel or ""
+    kind = "link" if fault.mode in _LINK_MODES else ("actuator" if ch in servo_channels else "sensor")
+    return InjectionRecord(ch, fault.mode, kind, float(fault.magnitude),
+                           magnitude_unit(ch, fault.mode, servo_angles=servo_angles), float(t_s),
+                           failure_unit=int(failure_unit), failure_type=int(failure_type),
+                           instance=int(instance), text=text, source=fault.source)
 
 
 def _sensor_factor(channel: str) -> float:

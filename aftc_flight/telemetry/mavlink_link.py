@@ -7,7 +7,11 @@ ACTIVE, CRITICAL while an FDI alarm is raised, EMERGENCY once a failure is decla
 run), ATTITUDE 15, GLOBAL_POSITION_INT 5, GPS_RAW_INT 5, VFR_HUD 4, SYS_STATUS 1, SERVO_OUTPUT_RAW 5,
 NAMED_VALUE_FLOAT 5 (streams whose signals a plant does not publish are off; ``fe_<ch>`` fault estimate and ``fi_<ch>`` injected fault per FDI channel, in the
 channel's unit), STATUSTEXT on each event (severity from the event; detection ≥ WARNING, failure
-declaration ≥ CRITICAL; texts longer than 50 chars are chunked).
+declaration ≥ CRITICAL; texts longer than 50 chars are chunked). Headings whatever the range of
+``psi_deg``: GLOBAL_POSITION_INT.hdg and GPS_RAW_INT.cog in centidegrees 0..35999 (rounded to the nearest
+centidegree, then wrapped: 359.996° is 0, never 36000; :func:`heading_cdeg`), VFR_HUD.heading in whole
+degrees 0..359 (:func:`heading_deg_int`), ATTITUDE.yaw in -pi..pi. Enum values and message ids are
+pymavlink's (:mod:`.mavlink_dialect`).
 
 Inbound: COMMAND_LONG REQUEST_MESSAGE / REQUEST_AUTOPILOT_CAPABILITIES (AUTOPILOT_VERSION, HOME_POSITION
 and the streamed messages), SET_MESSAGE_INTERVAL, INJECT_FAILURE (see :mod:`.mavlink_inject`; guarded
@@ -15,7 +19,9 @@ by ``SYS_FAILURE_EN``; COMMAND_ACK then a STATUSTEXT with what was injected or w
 DELAYED / INTERMITTENT become link faults where the runner flies them, :func:`runtime_link_faults`),
 anything else COMMAND_ACK UNSUPPORTED; the parameter protocol over :class:`.mavlink_params.ParamTable`;
 an empty mission list; TIMESYNC. With a key every inbound frame must be signed with it and newer than the stream's last one; others are dropped and counted in ``stats``.
-Every frame sent and every valid frame received goes to the tlog.
+Every frame sent and every valid frame received goes to the tlog. After the run,
+:meth:`MavlinkSink.injected_faults` describes each accepted injection in scenario terms (start = when the
+runner took it, end = when an OK cleared it) and :meth:`MavlinkSink.written_files` lists the tlog.
 
 Cost: the streamed messages are framed by :class:`.mavlink_frames.FrameEncoder` (the bytes pymavlink
 would send, without a message object per frame), and on UDP the frames of one step (``step``,
@@ -39,9 +45,10 @@ from ..runtime import Event, InjectedFault, RunMeta, RunResult
 from .blocks import check_block
 from .errors import TelemetryError
 from .mavlink_frames import FrameEncoder
+from .mavlink_dialect import mavlink2 as _ml
 from .mavlink_inject import (
     MAV_RESULT_ACCEPTED, MAV_RESULT_DENIED, MAV_RESULT_TEMPORARILY_REJECTED, MAV_RESULT_UNSUPPORTED,
-    InjectionSettings, map_inject_failure,
+    InjectionRecord, InjectionSettings, injection_record, map_inject_failure,
 )
 from .mavlink_params import ParamTable
 from .mavlink_transport import Transport, parse_link_url
@@ -54,35 +61,51 @@ DEFAULT_RATES_HZ: Mapping[str, float] = {
     "HEARTBEAT": 1.0, "ATTITUDE": 15.0, "GLOBAL_POSITION_INT": 5.0, "GPS_RAW_INT": 5.0, "VFR_HUD": 4.0,
     "SYS_STATUS": 1.0, "SERVO_OUTPUT_RAW": 5.0, "NAMED_VALUE_FLOAT": 5.0,
 }
-_MSG_IDS = {"HEARTBEAT": 0, "SYS_STATUS": 1, "GPS_RAW_INT": 24, "ATTITUDE": 30, "GLOBAL_POSITION_INT": 33,
-            "SERVO_OUTPUT_RAW": 36, "VFR_HUD": 74, "NAMED_VALUE_FLOAT": 251}
+# Every MAVLink enum value and message id below comes from pymavlink's common dialect (never retyped)
+_MSG_IDS = {name: getattr(_ml, f"MAVLINK_MSG_ID_{name}") for name in DEFAULT_RATES_HZ}
 _ID_TO_STREAM = {v: k for k, v in _MSG_IDS.items()}
 _ENCODE = {name: name.lower() + "_encode" for name in _MSG_IDS}  # the streamed messages' pymavlink encoders
-_MSG_AUTOPILOT_VERSION, _MSG_HOME_POSITION = 148, 242
-_SEVERITY = {"critical": 2, "error": 3, "warning": 4, "info": 6, "debug": 7}
+_MSG_AUTOPILOT_VERSION, _MSG_HOME_POSITION = _ml.MAVLINK_MSG_ID_AUTOPILOT_VERSION, _ml.MAVLINK_MSG_ID_HOME_POSITION
+#: Event severity -> MAV_SEVERITY
+_SEVERITY = {"critical": _ml.MAV_SEVERITY_CRITICAL, "error": _ml.MAV_SEVERITY_ERROR,
+             "warning": _ml.MAV_SEVERITY_WARNING, "info": _ml.MAV_SEVERITY_INFO, "debug": _ml.MAV_SEVERITY_DEBUG}
+_SEV_WARNING, _SEV_INFO, _SEV_ERROR, _SEV_CRITICAL = (
+    _ml.MAV_SEVERITY_WARNING, _ml.MAV_SEVERITY_INFO, _ml.MAV_SEVERITY_ERROR, _ml.MAV_SEVERITY_CRITICAL)
 _EPS_S = 1e-9
 _log = logging.getLogger("aftc_flight.telemetry")
 _D2R = math.pi / 180.0
 _STATUSTEXT_PER_S = 20  # flood guard, per simulated second
 _DATAGRAM_BYTES = 1400  # frames per UDP datagram up to this size (below a 1500-byte Ethernet MTU)
 
-# MAVLink enum values used below (common.xml)
-_MAV_TYPE_GENERIC, _MAV_TYPE_FIXED_WING, _MAV_AUTOPILOT_GENERIC, _MAV_TYPE_GCS = 0, 1, 0, 6
-_MODE_FLAGS = 128 | 16 | 4 | 1  # SAFETY_ARMED | STABILIZE_ENABLED | AUTO_ENABLED | CUSTOM_MODE_ENABLED
-_STATE_STANDBY, _STATE_ACTIVE, _STATE_CRITICAL, _STATE_EMERGENCY = 3, 4, 5, 6
-_CMD_SET_MESSAGE_INTERVAL, _CMD_REQUEST_MESSAGE, _CMD_REQUEST_CAPS, _CMD_INJECT_FAILURE = 511, 512, 520, 420
-_CAPS = 8192 | 131072 | 2  # MAVLINK2 | PARAM_ENCODE_C_CAST | PARAM_FLOAT
-_SENSOR_BITS = {"gyro": 1, "accel": 2, "mag": 4, "baro": 8, "airdata": 16, "gps": 32, "rate_ctl": 1024,
-                "att_ctl": 2048, "yaw_ctl": 4096, "alt_ctl": 8192, "xy_ctl": 16384, "outputs": 32768,
-                "ahrs": 0x200000}
+_MAV_TYPE_GENERIC, _MAV_TYPE_FIXED_WING = _ml.MAV_TYPE_GENERIC, _ml.MAV_TYPE_FIXED_WING
+_MAV_AUTOPILOT_GENERIC = _ml.MAV_AUTOPILOT_GENERIC
+_MODE_FLAGS = (_ml.MAV_MODE_FLAG_SAFETY_ARMED | _ml.MAV_MODE_FLAG_STABILIZE_ENABLED
+               | _ml.MAV_MODE_FLAG_AUTO_ENABLED | _ml.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED)
+_STATE_STANDBY, _STATE_ACTIVE, _STATE_CRITICAL, _STATE_EMERGENCY = (
+    _ml.MAV_STATE_STANDBY, _ml.MAV_STATE_ACTIVE, _ml.MAV_STATE_CRITICAL, _ml.MAV_STATE_EMERGENCY)
+_CMD_SET_MESSAGE_INTERVAL, _CMD_REQUEST_MESSAGE = _ml.MAV_CMD_SET_MESSAGE_INTERVAL, _ml.MAV_CMD_REQUEST_MESSAGE
+_CMD_REQUEST_CAPS, _CMD_INJECT_FAILURE = _ml.MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES, _ml.MAV_CMD_INJECT_FAILURE
+_CAPS = (_ml.MAV_PROTOCOL_CAPABILITY_MAVLINK2 | _ml.MAV_PROTOCOL_CAPABILITY_PARAM_ENCODE_C_CAST
+         | _ml.MAV_PROTOCOL_CAPABILITY_PARAM_FLOAT)
+_GPS_FIX = _ml.GPS_FIX_TYPE_3D_FIX
+_MISSION_ACCEPTED, _MISSION_UNSUPPORTED = _ml.MAV_MISSION_ACCEPTED, _ml.MAV_MISSION_UNSUPPORTED
+_MISSION_TYPE_MISSION = _ml.MAV_MISSION_TYPE_MISSION
+_SENSOR_BITS = {
+    "gyro": _ml.MAV_SYS_STATUS_SENSOR_3D_GYRO, "accel": _ml.MAV_SYS_STATUS_SENSOR_3D_ACCEL,
+    "mag": _ml.MAV_SYS_STATUS_SENSOR_3D_MAG, "baro": _ml.MAV_SYS_STATUS_SENSOR_ABSOLUTE_PRESSURE,
+    "airdata": _ml.MAV_SYS_STATUS_SENSOR_DIFFERENTIAL_PRESSURE, "gps": _ml.MAV_SYS_STATUS_SENSOR_GPS,
+    "rate_ctl": _ml.MAV_SYS_STATUS_SENSOR_ANGULAR_RATE_CONTROL,
+    "att_ctl": _ml.MAV_SYS_STATUS_SENSOR_ATTITUDE_STABILIZATION, "yaw_ctl": _ml.MAV_SYS_STATUS_SENSOR_YAW_POSITION,
+    "alt_ctl": _ml.MAV_SYS_STATUS_SENSOR_Z_ALTITUDE_CONTROL, "xy_ctl": _ml.MAV_SYS_STATUS_SENSOR_XY_POSITION_CONTROL,
+    "outputs": _ml.MAV_SYS_STATUS_SENSOR_MOTOR_OUTPUTS, "ahrs": _ml.MAV_SYS_STATUS_AHRS,
+}
 _SENSOR_OF_CHANNEL = {"p": "gyro", "q": "gyro", "r": "gyro", "vt": "airdata", "alpha": "airdata",
                       "beta": "airdata", "phi": "ahrs", "theta": "ahrs", "psi": "mag"}
 
 
 def _load_dialect() -> Any:
-    from pymavlink.dialects.v20 import common as mavlink2  # MAVLink 2 module, independent of MAVLINK20
-
-    return mavlink2
+    """pymavlink's MAVLink 2 common dialect (:mod:`.mavlink_dialect`)."""
+    return _ml
 
 
 def named_value_names(channels: Sequence[str], prefix: str) -> dict[str, str]:
@@ -107,9 +130,41 @@ def named_value_names(channels: Sequence[str], prefix: str) -> dict[str, str]:
     return out
 
 
+def _raw(values: Mapping[str, float], name: str) -> float:
+    """The value of ``name``, NaN if missing or None."""
+    v = values.get(name)
+    return math.nan if v is None else v
+
+
 def _f(values: Mapping[str, float], name: str, default: float = 0.0) -> float:
     v = values.get(name, default)
     return v if v is not None and math.isfinite(v) else default
+
+
+_UINT16_UNKNOWN = 65535  # UINT16_MAX: "unknown" for GLOBAL_POSITION_INT.hdg and GPS_RAW_INT.cog
+
+
+def heading_cdeg(deg: float) -> int:
+    """A heading or course (degrees, any range) as the centidegrees 0..35999 of GLOBAL_POSITION_INT.hdg and
+    GPS_RAW_INT.cog: rounded to the nearest centidegree, then wrapped, so 359.996° and -0.001° give 0
+    (never 36000), -0.01° gives 35999 and 360.004° gives 0; UINT16_MAX (unknown) when not finite."""
+    if not math.isfinite(deg):
+        return _UINT16_UNKNOWN
+    return int(round(deg * 100.0)) % 36000
+
+
+def heading_deg_int(deg: float) -> int:
+    """A heading (degrees, any range) as VFR_HUD.heading, whole degrees 0..359: rounded, then wrapped
+    (359.6° gives 0, -0.6° gives 359); 0 when not finite (the field has no "unknown")."""
+    if not math.isfinite(deg):
+        return 0
+    return int(round(deg)) % 360
+
+
+def _wrap_pi(x: float) -> float:
+    """An angle (rad) in -pi..pi, as ATTITUDE.yaw: ``(x + pi) mod 2 pi - pi``, pi itself kept as pi."""
+    y = (x + math.pi) % (2 * math.pi) - math.pi
+    return math.pi if y == -math.pi and x > 0 else y
 
 
 def _clamp_int(x: float, lo: int, hi: int) -> int:
@@ -232,6 +287,9 @@ class MavlinkSink:
         }
         self.meta: RunMeta | None = None
         self._pending: list[InjectedFault] = []
+        self._pending_cmd: list[tuple[int, int, int, str]] = []  # (unit, type, instance, text) per pending fault
+        #: the faults injected at run time and handed to the runner, this run (see :meth:`injected_faults`)
+        self.injections: list[InjectionRecord] = []
         self._last: Mapping[str, float] = {}
         self._last_row: list[float] | None = None  # step_row's values, made a mapping when needed
         self._last_block_t = -math.inf
@@ -320,6 +378,7 @@ class MavlinkSink:
         self._prev_pos = None
         self._state_override = None
         self._last_block_t = -math.inf
+        self._pending, self._pending_cmd, self.injections = [], [], []
 
     def step(self, t_s: float, values: Mapping[str, float]) -> None:
         """Send the streams that are due at ``t_s``; service inbound traffic at ``rx_rate_hz``."""
@@ -411,15 +470,47 @@ class MavlinkSink:
         if not self._pending:
             return []
         out, self._pending = self._pending, []
+        cmds, self._pending_cmd = self._pending_cmd, []
+        for f, (unit, ftype, inst, text) in zip(out, cmds):
+            if f.clear:  # FAILURE_TYPE_OK: the runner removes every run-time fault of the channel now
+                for rec in self.injections:
+                    if rec.end_s is None and (f.channel is None or rec.channel == f.channel):
+                        rec.end_s = float(t_s)
+            else:
+                self.injections.append(injection_record(
+                    f, t_s, servo_channels=self.servo_channels, servo_angles=self.servo_angles,
+                    failure_unit=unit, failure_type=ftype, instance=inst, text=text))
         return out
 
+    def injected_faults(self) -> list[dict[str, Any]]:
+        """The faults injected at run time this run, in scenario terms, for results.json ``faults``:
+        :meth:`.mavlink_inject.InjectionRecord.fault_entry` of each (``"source": "mavlink"``,
+        ``start_s`` the simulated time the runner took it, ``end_s`` that of the FAILURE_TYPE_OK that
+        cleared it or None). A fault the runner refused (its ``status`` event came back) is left out."""
+        return [r.fault_entry() for r in self.injections if not r.refused]
+
+    def written_files(self) -> tuple[Path, ...]:
+        """The files this sink wrote: ``(tlog path,)`` when a tlog was asked for and exists, else ``()``."""
+        tlog = self._tlog
+        if tlog is not None and tlog.path.is_file():
+            return (tlog.path,)
+        return ()
+
     def event(self, event: Event) -> None:
-        """STATUSTEXT for an event (and the heartbeat state follows failure declarations)."""
-        sev = _SEVERITY.get(event.severity, 6)
+        """STATUSTEXT for an event (and the heartbeat state follows failure declarations).
+
+        A runner that refuses an injected fault says so with a ``status`` event on its channel at the
+        time it took it (``run-time ... not supported`` / ``refused``): that injection is then marked
+        ``refused`` and left out of :meth:`injected_faults`."""
+        if event.kind == "status" and event.channel and self.injections:
+            for rec in self.injections:
+                if rec.channel == event.channel and not rec.refused and abs(rec.start_s - event.t_s) < 1e-6:
+                    rec.refused = True
+        sev = _SEVERITY.get(event.severity, _SEV_INFO)
         if event.kind == "detection":
-            sev = min(sev, 4)
+            sev = min(sev, _SEV_WARNING)  # MAV_SEVERITY: lower is more severe
         elif event.kind == "failure_declared":
-            sev = min(sev, 2)
+            sev = min(sev, _SEV_CRITICAL)
         chan = f"{event.channel}: " if event.channel and event.channel not in event.text else ""
         self.send_statustext(f"{chan}{event.text}", sev, event.t_s)
 
@@ -430,7 +521,8 @@ class MavlinkSink:
         try:
             self._t = result.sim_time_s
             self.send_statustext(f"run {result.status} at {result.sim_time_s:.1f} s",
-                                 6 if result.status == "ok" else 3, result.sim_time_s, force=True)
+                                 _SEV_INFO if result.status == "ok" else _SEV_ERROR, result.sim_time_s,
+                                 force=True)
             self._state_override = _STATE_STANDBY
             self._send_heartbeat(result.sim_time_s, self._latest())
             self.service()
@@ -567,22 +659,22 @@ class MavlinkSink:
             _clamp_int(_f(v, "lon_deg") * 1e7, -1800000000, 1800000000),
             _clamp_int(alt * 1000, -2**31, 2**31 - 1), _clamp_int((alt - home_alt) * 1000, -2**31, 2**31 - 1),
             _clamp_int(vn * 100, -32768, 32767), _clamp_int(ve * 100, -32768, 32767),
-            _clamp_int(vd * 100, -32768, 32767), _clamp_int((_f(v, "psi_deg") % 360.0) * 100, 0, 35999)))
+            _clamp_int(vd * 100, -32768, 32767), heading_cdeg(_raw(v, "psi_deg"))))
 
     def _send_gps_raw(self, t_s: float, v: Mapping[str, float]) -> None:
         vn, ve, _ = self._vel_ned
         gs = math.hypot(vn, ve)
-        cog = (math.degrees(math.atan2(ve, vn)) % 360.0) if gs > 0.1 else (_f(v, "psi_deg") % 360.0)
+        cog = math.degrees(math.atan2(ve, vn)) if gs > 0.1 else _raw(v, "psi_deg")  # any range: heading_cdeg wraps
         self._emit("GPS_RAW_INT", (
-            round(t_s * 1e6), 3, _clamp_int(_f(v, "lat_deg") * 1e7, -900000000, 900000000),
+            round(t_s * 1e6), _GPS_FIX, _clamp_int(_f(v, "lat_deg") * 1e7, -900000000, 900000000),
             _clamp_int(_f(v, "lon_deg") * 1e7, -1800000000, 1800000000),
             _clamp_int(_f(v, "alt_m") * 1000, -2**31, 2**31 - 1), 80, 120, _clamp_int(gs * 100, 0, 65534),
-            _clamp_int(cog * 100, 0, 35999), 12, 0, 0, 0, 0, 0, 0))
+            heading_cdeg(cog), 12, 0, 0, 0, 0, 0, 0))
 
     def _send_vfr_hud(self, t_s: float, v: Mapping[str, float]) -> None:
         vn, ve, vd = self._vel_ned
         self._emit("VFR_HUD", (
-            _f(v, "vt_mps"), math.hypot(vn, ve), _clamp_int(_f(v, "psi_deg") % 360.0, 0, 359),
+            _f(v, "vt_mps"), math.hypot(vn, ve), heading_deg_int(_f(v, "psi_deg")),
             _clamp_int(_f(v, "throttle") * 100.0, 0, 100), _f(v, "alt_m"), -vd))
 
     def _send_sys_status(self, t_s: float, v: Mapping[str, float]) -> None:
@@ -729,20 +821,23 @@ class MavlinkSink:
                 if p is None:
                     return
                 if not ok:
-                    self.send_statustext(f"param {name} rejected", 4, self._t)
+                    self.send_statustext(f"param {name} rejected", _SEV_WARNING, self._t)
                 self._send_param(self.params.index_of(name))
         elif kind == "MISSION_REQUEST_LIST":
             if self._for_us(msg):
                 self._send(self._mav.mission_count_encode(
-                    msg.get_srcSystem(), msg.get_srcComponent(), 0, getattr(msg, "mission_type", 0)))
+                    msg.get_srcSystem(), msg.get_srcComponent(), 0,
+                    getattr(msg, "mission_type", _MISSION_TYPE_MISSION)))
         elif kind == "MISSION_COUNT":
             if self._for_us(msg):
                 self._send(self._mav.mission_ack_encode(
-                    msg.get_srcSystem(), msg.get_srcComponent(), 3, getattr(msg, "mission_type", 0)))
+                    msg.get_srcSystem(), msg.get_srcComponent(), _MISSION_UNSUPPORTED,
+                    getattr(msg, "mission_type", _MISSION_TYPE_MISSION)))
         elif kind == "MISSION_CLEAR_ALL":
             if self._for_us(msg):
                 self._send(self._mav.mission_ack_encode(
-                    msg.get_srcSystem(), msg.get_srcComponent(), 0, getattr(msg, "mission_type", 0)))
+                    msg.get_srcSystem(), msg.get_srcComponent(), _MISSION_ACCEPTED,
+                    getattr(msg, "mission_type", _MISSION_TYPE_MISSION)))
         elif kind == "TIMESYNC":
             if msg.tc1 == 0:
                 self._send(self._mav.timesync_encode(int(self._t * 1e9), msg.ts1))
@@ -829,12 +924,12 @@ class MavlinkSink:
             return
         if self.meta is None:
             self._ack(msg, MAV_RESULT_TEMPORARILY_REJECTED)
-            self.send_statustext("inject failure: no run yet (vehicle not started)", 4, self._t)
+            self.send_statustext("inject failure: no run yet (vehicle not started)", _SEV_WARNING, self._t)
             return
         if self.params.value("SYS_FAILURE_EN") < 0.5:
             self.stats["injections_denied"] += 1
             self._ack(msg, MAV_RESULT_DENIED)
-            self.send_statustext("failure injection disabled (SYS_FAILURE_EN=0)", 4, self._t)
+            self.send_statustext("failure injection disabled (SYS_FAILURE_EN=0)", _SEV_WARNING, self._t)
             return
         decision = map_inject_failure(
             msg.param1, msg.param2, msg.param3, servo_channels=self.servo_channels,
@@ -842,11 +937,13 @@ class MavlinkSink:
             latest=self._latest(), link_faults=self.link_faults, dt_s=self.meta.dt_s,
             servo_angles=self.servo_angles)
         self._ack(msg, decision.result)
-        self.send_statustext(decision.text, 4, self._t)
+        self.send_statustext(decision.text, _SEV_WARNING, self._t)
         if decision.result == MAV_RESULT_ACCEPTED:
             self._last_cmd[src] = sig
             self.stats["injections_accepted"] += 1
             self._pending.extend(decision.faults)
+            cmd = (int(msg.param1), int(msg.param2), int(msg.param3), decision.text)
+            self._pending_cmd.extend(cmd for _ in decision.faults)
         else:
             self.stats["injections_denied"] += 1
 
@@ -882,10 +979,6 @@ def _param_name(raw: Any) -> str:
     if isinstance(raw, (bytes, bytearray)):
         raw = raw.decode("ascii", errors="replace")
     return str(raw).split("\x00", 1)[0]
-
-
-def _wrap_pi(x: float) -> float:
-    return (x + math.pi) % (2 * math.pi) - math.pi
 
 
 def _close_quietly(transport: Transport, tlog: TlogWriter | None) -> None:

@@ -5,8 +5,10 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-MAV_PARAM_TYPE_INT32 = 6
-MAV_PARAM_TYPE_REAL32 = 9
+from .mavlink_dialect import mavlink2 as _ml
+
+MAV_PARAM_TYPE_INT32 = _ml.MAV_PARAM_TYPE_INT32
+MAV_PARAM_TYPE_REAL32 = _ml.MAV_PARAM_TYPE_REAL32
 
 
 @dataclass

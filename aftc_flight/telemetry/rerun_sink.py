@@ -14,7 +14,17 @@ be parallel processes), while ``rerun DIR/*.rrd`` merges them into one recording
 the controllers on the same ``sim_time`` axis (each file's blueprint lists all controllers).
 
 The recording's sink (file, spawned viewer, gRPC URL) is attached in the constructor, so a bad option
-fails before the run; the blueprint and static data are sent in ``start``.
+fails before the run; the blueprint and static data are sent in ``start``. ``spawn`` first asks
+:func:`spawn_unavailable_reason` whether a viewer can start here (a display, a ``rerun`` executable on
+PATH that runs) and, after ``rr.spawn``, whether it listens on its port; when not, the constructor raises
+:class:`ViewerUnavailable` (:func:`.factory.build_sinks` then saves the recording to a file instead).
+After ``finish``/``close``, :meth:`RerunSink.written_files` lists the ``.rrd`` file written (if any).
+
+Headings (``psi_deg``, ``true_psi_deg``, ``psi_cmd_deg``, ``chi_deg``, ... :data:`HEADING_SIGNALS`) are
+logged **unwrapped**: the first sample wrapped to -180..180, each next one within ±180° of the previous
+(the same compass heading, mod 360), so a turn through north draws a continuous line instead of a
+vertical jump between 0 and 360; read the series mod 360 for the compass heading. The aircraft pose is
+unaffected (a quaternion does not see the 360° turns).
 
 Entity layout (``c`` is the controller name)::
 
@@ -35,7 +45,11 @@ from __future__ import annotations
 import logging
 import math
 import operator
+import os
+import shutil
 import socket
+import subprocess
+import sys
 import urllib.parse
 import uuid
 import weakref
@@ -54,6 +68,11 @@ RERUN_MODES = ("save", "spawn", "connect", "off")
 TIMELINE = "sim_time"
 _log = logging.getLogger("aftc_flight.telemetry")
 DEFAULT_VIEWER_URL = "rerun+http://127.0.0.1:9876/proxy"
+#: Port a spawned viewer listens on (``rr.spawn``'s default).
+SPAWN_PORT = 9876
+#: Step-record names of headings (degrees), logged unwrapped (see the module docstring).
+HEADING_SIGNALS = ("psi_deg", "true_psi_deg", "psi_cmd_deg", "psi_pilot_deg", "chi_deg", "true_chi_deg",
+                   "chi_cmd_deg", "course_deg", "heading_deg")
 _EPS_S = 1e-9  # tolerance on sim-time schedules (t = k*dt accumulates rounding)
 
 _LEVELS = {"debug": "DEBUG", "info": "INFO", "warning": "WARN", "error": "ERROR", "critical": "CRITICAL"}
@@ -77,6 +96,82 @@ def _group_by_unit(names: Sequence[str]) -> dict[str, tuple[str, ...]]:
         suffix = n.rsplit("_", 1)[-1] if "_" in n else ""
         out.setdefault(suffix if suffix in known else "value", []).append(n)
     return {k: tuple(v) for k, v in out.items()}
+
+
+class ViewerUnavailable(TelemetryError):
+    """``--rerun spawn`` cannot show a viewer here (headless machine, no or a broken ``rerun`` executable,
+    or a viewer that did not come up); ``reason`` says why, in a few words (the message is
+    ``rerun spawn: <reason>``)."""
+
+    def __init__(self, reason: str) -> None:
+        super().__init__(f"rerun spawn: {reason}")
+        self.reason = reason
+
+
+def spawn_unavailable_reason(
+    environ: Mapping[str, str] | None = None, *, platform: str | None = None, which: Any = shutil.which,
+    run: Any = subprocess.run,
+) -> str | None:
+    """Why ``rr.spawn`` cannot show a viewer on this machine, or None when it can be tried.
+
+    rerun-sdk 0.41's ``rr.spawn`` starts the executable ``rerun`` found on PATH (a native window: on
+    Linux it needs ``DISPLAY``, ``WAYLAND_DISPLAY`` or ``WAYLAND_SOCKET``) and, whether the viewer came up
+    or not, connects the recording over gRPC: on a headless machine the recording is then lost, with
+    connection errors. Checked here, before anything is spawned: a display (Linux and the BSDs), the
+    executable on PATH, and that ``rerun --version`` runs (a broken install exits non-zero).
+
+    Parameters
+    ----------
+    environ : mapping, optional
+        Environment to look at (default ``os.environ``).
+    platform : str, optional
+        ``sys.platform`` by default.
+    which, run : callable
+        ``shutil.which`` and ``subprocess.run`` (injected by tests).
+    """
+    env = os.environ if environ is None else environ
+    plat = sys.platform if platform is None else platform
+    if (plat.startswith("linux") or "bsd" in plat) and not any(
+            env.get(k) for k in ("DISPLAY", "WAYLAND_DISPLAY", "WAYLAND_SOCKET")):
+        return "no display (DISPLAY and WAYLAND_DISPLAY are not set)"
+    exe = which("rerun", path=env.get("PATH", os.defpath))
+    if not exe:
+        return "no `rerun` viewer executable on PATH"
+    try:
+        out = run([exe, "--version"], capture_output=True, text=True, timeout=15, env=dict(env))
+    except (OSError, subprocess.SubprocessError) as exc:
+        return f"the viewer executable {exe} does not run ({type(exc).__name__}: {exc})"
+    if out.returncode != 0:
+        first = ((out.stderr or out.stdout or "").strip().splitlines() or [""])[0]
+        return f"the viewer executable {exe} does not run (exit {out.returncode}{': ' + first if first else ''})"
+    return None
+
+
+def _port_open(host: str, port: int, timeout_s: float = 0.5) -> bool:
+    try:
+        socket.create_connection((host, port), timeout=timeout_s).close()
+    except OSError:
+        return False
+    return True
+
+
+def _unwrap_deg(x: np.ndarray, prev: tuple[float, float] | None) -> tuple[np.ndarray, tuple[float, float] | None]:
+    """Unwrap a heading series (degrees): ``(unwrapped, state)`` with ``state`` = (last raw, last unwrapped)
+    carried to the next batch; the first sample ever is wrapped to -180..180. NaN samples stay NaN and
+    are skipped (the next finite sample continues from the last finite one)."""
+    ok = np.isfinite(x)
+    if not ok.any():
+        return x, prev
+    xf = x[ok]
+    if prev is None:
+        first = float(xf[0])
+        prev = (first, (first + 180.0) % 360.0 - 180.0)
+    d = np.diff(xf, prepend=prev[0])
+    d = (d + 180.0) % 360.0 - 180.0
+    uw = prev[1] + np.cumsum(d)
+    out = np.full_like(x, np.nan)
+    out[ok] = uw
+    return out, (float(xf[-1]), float(uw[-1]))
 
 
 def _probe_viewer(url: str, timeout_s: float = 1.0) -> None:
@@ -206,7 +301,7 @@ class RerunSink:
                 self.path.parent.mkdir(parents=True, exist_ok=True)
                 rec.save(str(self.path))
             elif self.mode == "spawn":
-                rec.spawn()
+                self._spawn(rr, rec)
             else:
                 _probe_viewer(self.url or DEFAULT_VIEWER_URL)
                 rec.connect_grpc(self.url)
@@ -215,9 +310,37 @@ class RerunSink:
         except Exception as exc:  # noqa: BLE001 - rerun raises various types; report in one line
             where = self.path if self.mode == "save" else (self.url or "viewer")
             first = (str(exc).strip().splitlines() or [type(exc).__name__])[0]
+            if self.mode == "spawn":  # e.g. "Failed to find Rerun Viewer executable in PATH"
+                raise ViewerUnavailable(f"the viewer did not start ({first})") from None
             raise TelemetryError(f"rerun {self.mode} to {where} failed: {first}") from None
         self._rec = rec
         self._finalizer = weakref.finalize(self, _disconnect_quietly, rec)
+
+    def _spawn(self, rr: Any, rec: Any) -> None:
+        """``rr.spawn`` a viewer, unless it cannot work here, and connect ``rec`` only once it listens.
+
+        Raises :class:`ViewerUnavailable` (nothing connected, so no gRPC errors later) when
+        :func:`spawn_unavailable_reason` says no, or when the spawned viewer does not listen on
+        :data:`SPAWN_PORT` (it exited: e.g. no usable display). A viewer already listening on that port
+        is used as is, as ``rr.spawn`` does (also on a headless machine: e.g. a viewer of a desktop
+        reached through an SSH tunnel).
+        """
+        url = f"rerun+http://127.0.0.1:{SPAWN_PORT}/proxy"
+        if not _port_open("127.0.0.1", SPAWN_PORT):
+            reason = spawn_unavailable_reason()
+            if reason is not None:
+                raise ViewerUnavailable(reason)
+            rr.spawn(port=SPAWN_PORT, connect=False, recording=rec)
+            if not _port_open("127.0.0.1", SPAWN_PORT):
+                raise ViewerUnavailable(f"the spawned viewer is not listening on port {SPAWN_PORT} (it did not start)")
+        rec.connect_grpc(url)
+
+    def written_files(self) -> tuple[Path, ...]:
+        """The recording files this sink wrote: ``(path,)`` for ``save`` once the file exists (complete
+        after ``finish``/``close``), ``()`` for a viewer (spawn, connect)."""
+        if self.mode == "save" and self.path is not None and self.path.is_file():
+            return (self.path,)
+        return ()
 
     # ------------------------------------------------------------------ setup
     def start(self, meta: RunMeta) -> None:
@@ -277,6 +400,8 @@ class RerunSink:
         )
         self._has_pose = all(x is not None for x in pose_names)
         self._pose_idx = np.array([index[x] for x in pose_names]) if self._has_pose else None
+        self._heading_cols = [index[h] for h in HEADING_SIGNALS if h in index]
+        self._heading_state: dict[int, tuple[float, float] | None] = {c: None for c in self._heading_cols}
         self._next_pose_t = 0.0
         self._next_traj_t = 0.0
         self._last_traj_pt: tuple[float, float, float] | None = None
@@ -468,6 +593,8 @@ class RerunSink:
             t = self._t[:n].copy()
             tcol = [rr.TimeColumn(TIMELINE, duration=t)]
             data = self._buf[:n]
+            for c in self._heading_cols:  # unwrapped in place (the pose's quaternion is the same)
+                data[:, c], self._heading_state[c] = _unwrap_deg(data[:, c], self._heading_state[c])
             desc, pa = self._scalar_desc, self._pa
             for entity, idx, consts in self._groups:
                 if consts:
