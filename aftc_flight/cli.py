@@ -255,6 +255,8 @@ def fly(
     }
     entries: dict[str, dict[str, Any]] = {}
     results: list[RunResult] = []
+    outputs: list[Path] = []  # files the sinks wrote (recordings, tlogs), listed with the results
+    scenario_faults = [{**f, "source": "scenario"} for f in scenario_info["resolved"].get("faults") or []]
     thresholds: dict[str, dict[str, float]] = {}
     fdi_channels: dict[str, tuple[str, ...]] = {}
     not_run: list[str] = []
@@ -313,6 +315,8 @@ def fly(
             finally:
                 bar.close()
             wall = time.perf_counter() - t0
+            outputs.extend(p for s in sinks for p in _sink_report(s, "written_files"))
+            flown_faults = scenario_faults + [f for s in sinks for f in _sink_report(s, "injected_faults")]
             complete = result.sim_time_s >= scenario.duration_s - 1.5 * scenario.dt_s
             if stop.is_set() and result.status == STATUS_OK and not complete:
                 result.status, result.message = STATUS_INTERRUPTED, f"stopped by {stop.signal_name}"
@@ -325,7 +329,7 @@ def fly(
                 if scenario.outputs.timeseries == "csv":
                     ts_file = timeseries_name(ctrl)
                     rows = write_timeseries_csv(out_dir / ts_file, result, scenario.outputs.decimation)
-                entries[ctrl] = controller_entry(result, ts_file, rows, salvage.meta)
+                entries[ctrl] = controller_entry(result, ts_file, rows, salvage.meta, faults=flown_faults)
                 run_info["wall_time_s"][ctrl] = round(wall, 3)
                 run_info["engine"][ctrl] = getattr(result, "engine", "python")
                 if salvage.meta is not None:
@@ -345,18 +349,25 @@ def fly(
     if plots and scenario.outputs.plots and results:
         from aftc_flight.results import write_plots
 
-        write_plots(out_dir, results, thresholds, fdi_channels)
+        write_plots(out_dir, results, thresholds, fdi_channels, scenario=scenario)
     if not quiet and entries:
         from aftc_flight.results import print_comparison
 
         ref = scenario.reference.model_dump() if scenario.reference is not None else None
         print_comparison(entries, f"{scenario.name}  (plant {scenario.plant}, seed {seed})", reference=ref)
-        print(f"results: {out_dir}")
+        print(f"results: {out_dir}" + (f" (and {', '.join(str(p) for p in outputs)})" if outputs else ""))
     if status == STATUS_INTERRUPTED:
         return EXIT_INTERRUPTED, doc
     if any(r.status in fail_on for r in results):
         return EXIT_ABNORMAL, doc
     return EXIT_OK, doc
+
+
+def _sink_report(sink: Any, name: str) -> list[Any]:
+    """What a sink reports after its run through an optional method (``written_files``: the files it
+    wrote; ``injected_faults``: faults it injected at run time, in scenario terms); [] without it."""
+    get = getattr(sink, name, None)
+    return list(get()) if callable(get) else []
 
 
 class _RunnerMissing(Exception):
@@ -745,12 +756,21 @@ def cmd_show(args: argparse.Namespace, argv: Sequence[str]) -> int:
             t = ts.pop("time_s")
             results.append(RunResult(scen.get("name", ""), scen.get("plant", ""), ctrl, e.get("status", ""),
                                      e.get("status_time_s"), e.get("message", ""), e.get("sim_time_s") or 0.0,
-                                     0.0, t, ts, [], e.get("metrics") or {}))
+                                     0.0, t, ts, _events_of(e), e.get("metrics") or {}))
         written = write_plots(out, results, {c: e.get("thresholds") or {} for c, e in entries.items()},
-                              {c: e.get("fdi_channels") or () for c, e in entries.items()})
+                              {c: e.get("fdi_channels") or () for c, e in entries.items()},
+                              scenario=scen.get("resolved"))
         if not args.quiet:
             print("plots: " + ", ".join(p.name for p in written))
     return EXIT_OK
+
+
+def _events_of(entry: dict[str, Any]) -> list[Any]:
+    """The events of a controller's ``results.json`` entry as :class:`~aftc_flight.runtime.Event` s."""
+    from aftc_flight.runtime import Event
+
+    return [Event(float(ev["t_s"]), str(ev["kind"]), str(ev.get("text", "")), ev.get("channel"),
+                  str(ev.get("severity", "info"))) for ev in entry.get("events") or []]
 
 
 def _aircraft() -> list[str]:

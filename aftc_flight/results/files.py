@@ -182,11 +182,13 @@ def _missed_channel(missed: Any) -> tuple[str | None, Any]:
 
 
 def controller_entry(result: RunResult, timeseries_file: str | None, rows_written: int,
-                     meta: Any | None = None) -> dict[str, Any]:
+                     meta: Any | None = None, faults: Iterable[Mapping[str, Any]] = ()) -> dict[str, Any]:
     """The deterministic part of one controller's record in ``results.json``.
 
     ``meta`` (the run's :class:`aftc_flight.runtime.RunMeta`, when a sink saw it) adds the FDI channels
-    and their thresholds (signal units), so plots can be redrawn from the files alone.
+    and their thresholds (signal units), so plots can be redrawn from the files alone. ``faults``: every
+    fault that acted on this run, the scenario's (``"source": "scenario"``) and those injected at run
+    time (``"source": "mavlink"``, with their start and clear times), so the file describes the run.
     """
     metrics = json_ready(result.metrics or {})
     entry: dict[str, Any] = {
@@ -200,6 +202,7 @@ def controller_entry(result: RunResult, timeseries_file: str | None, rows_writte
         "metrics": metrics,
         "detections": detection_records(metrics) if isinstance(metrics, dict) else [],
         "false_alarms": metrics.get("false_alarms") if isinstance(metrics, dict) else None,
+        "faults": [json_ready(dict(f)) for f in faults],
         "events": [
             {"t_s": json_ready(e.t_s), "kind": e.kind, "channel": e.channel, "severity": e.severity, "text": e.text}
             for e in result.events
