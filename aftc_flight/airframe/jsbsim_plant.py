@@ -23,7 +23,11 @@ deg/s in moderate turbulence, with a derivative of several rad/s² that no momen
 
 from __future__ import annotations
 
+import contextlib
+import ctypes
 import math
+import os
+import sys
 import tempfile
 from dataclasses import dataclass
 from pathlib import Path
@@ -217,6 +221,96 @@ def _set_static_debug_level(jsbsim, level: int) -> None:
         jsbsim.FGJSBBase().debug_lvl = int(level)
     except Exception:  # pragma: no cover - a binding without it: the banner stays, nothing else changes
         pass
+
+
+def _flush_c_stdio() -> None:
+    """Flush the C library's stdio buffers (JSBSim's ``std::cout`` writes through them)."""
+    try:
+        ctypes.CDLL(None).fflush(None)
+    except (OSError, AttributeError, TypeError):  # pragma: no cover - no libc handle (e.g. Windows)
+        pass
+
+
+def _quiet_logger(jsbsim):
+    """A JSBSim logger that drops every record (None when the binding has no logger API)."""
+    base = getattr(jsbsim, "FGLogger", None)
+    if base is None or not callable(getattr(jsbsim, "set_logger", None)):
+        return None
+
+    class _Quiet(base):
+        def set_level(self, level):
+            pass
+
+        def file_location(self, filename, line):
+            pass
+
+        def message(self, message):
+            pass
+
+        def format(self, format):
+            pass
+
+        def flush(self):
+            pass
+
+    return _Quiet()
+
+
+@contextlib.contextmanager
+def _quiet_fd1():
+    """Point file descriptor 1 at the null device (C and Python buffers flushed around it)."""
+    try:
+        fd = sys.__stdout__.fileno() if sys.__stdout__ is not None else 1
+        saved = os.dup(fd)
+    except (OSError, ValueError, AttributeError):
+        yield
+        return
+    try:
+        for stream in (sys.stdout, sys.__stdout__):
+            try:
+                if stream is not None:
+                    stream.flush()
+            except (OSError, ValueError):
+                pass
+        _flush_c_stdio()
+        null = os.open(os.devnull, os.O_WRONLY)
+        try:
+            os.dup2(null, fd)
+        finally:
+            os.close(null)
+        try:
+            yield
+        finally:
+            _flush_c_stdio()  # what JSBSim left in the C buffer goes to the null device
+            os.dup2(saved, fd)
+    finally:
+        os.close(saved)
+
+
+@contextlib.contextmanager
+def quiet_jsbsim(jsbsim=None):
+    """Silence what JSBSim prints (e.g. its trim's "Sorry, udot doesn't appear to be trimmable").
+
+    JSBSim 1.3.3 routes its console messages through a per-thread logger (``jsbsim.set_logger``; the
+    Python binding's default ``DefaultLogger`` prints to stdout whatever the debug level): for the
+    duration a logger that drops every record is installed in this thread, and the previous one is put
+    back afterwards. A binding without that API writes to ``std::cout`` directly: then file descriptor
+    1 itself is pointed at the null device for the duration (process-wide for that short time). Errors
+    are raised as exceptions by this adapter, never printed, so nothing of ours is lost.
+    """
+    if jsbsim is None:
+        jsbsim = _import_jsbsim()
+    quiet = _quiet_logger(jsbsim)
+    if quiet is None:
+        with _quiet_fd1():
+            yield
+        return
+    previous = jsbsim.get_logger()
+    jsbsim.set_logger(quiet)
+    try:
+        yield
+    finally:
+        jsbsim.set_logger(previous)
 
 
 class JSBSimPlant:
@@ -420,6 +514,10 @@ class JSBSimPlant:
     def trim(self) -> TrimResult:
         """Full trim (JSBSim ``do_simple_trim = 1``) at the current initial conditions.
 
+        JSBSim's own console output during the trim (its "Sorry, ... doesn't appear to be trimmable"
+        lines on stdout) is silenced (:func:`quiet_jsbsim`); a failure is reported only by the
+        exception below.
+
         After the trim the trimmed surface deflections are moved into the per-surface commands
         ``fcs/<s>/cmd-rad`` and JSBSim's normalised trim commands are zeroed, so the controller owns
         the surfaces. Raises :class:`TrimFailureError` with the condition and the residuals.
@@ -431,7 +529,8 @@ class JSBSimPlant:
             self.set(p, 0.0)
         kept = self._surface_settings()
         try:
-            self.fdm["simulation/do_simple_trim"] = 1
+            with quiet_jsbsim(jsbsim):  # JSBSim prints "Sorry, ... doesn't appear to be trimmable"
+                self.fdm["simulation/do_simple_trim"] = 1
         except jsbsim.TrimFailureError:
             vt, h, gam = self._initial
             acc = self._residuals()

@@ -15,7 +15,8 @@ stabilators +1; ``rudder``: both rudders +1, e.g. a fault of the shared rudder c
 
 Pinning is immediate (the rate limit is bypassed): a conservative (harsher) model of a hardover.
 Sensor faults (scenario and run-time) go to the sensor model (:func:`sensor_faults`,
-:meth:`FaultInjector.inject`).
+:meth:`FaultInjector.inject`); a scenario sensor ``stuck`` holds the reading like an actuator ``stuck``
+holds the surface: at the shape's value at onset, or at the reading at onset when that value is 0.
 
 Link modes (``delay``: the shape's value is the delay in s; ``dropout``: the shape's value is the
 probability a sample is lost; semantics in :mod:`aftc_flight.flight.links`): on an actuator channel
@@ -168,13 +169,34 @@ def sensor_links(faults, seed: int, dt_s: float, n_steps: int) -> LinkBank | Non
 
 
 def sensor_faults(faults, seed: int) -> list:
-    """``(channel, core SensorFault)`` for the scenario's sensor faults (for the sensor model)."""
+    """``(channel, core SensorFault)`` for the scenario's sensor faults (for the sensor model).
+
+    ``stuck`` is built as on an actuator: over the shape's window (its start to its end; a sum lasts
+    to the end of the run, as in :class:`FaultInjector`) the reading is held at the shape's value at
+    onset, or, when that value is 0, at the reading at onset (the core ``SensorFault("stuck")`` on a
+    unit step over the window). A held value ``v`` is a ``scale`` of −1 (the reading goes to 0)
+    followed by a ``bias`` of ``v`` over the window: two core faults, the same arithmetic in the Python
+    and the compiled sensor models."""
     from ..core.modes import SensorFault
+    from ..core.shapes import Step
 
     out = []
     for i, f in enumerate(faults):
-        if getattr(f, "kind", None) == "sensor":
-            out.append((f.channel, SensorFault(f.mode, core_shape(f, seed * 1000 + i), seed=seed * 1000 + i)))
+        if getattr(f, "kind", None) != "sensor":
+            continue
+        fseed = seed * 1000 + i
+        shape = core_shape(f, fseed)
+        if f.mode != "stuck":
+            out.append((f.channel, SensorFault(f.mode, shape, seed=fseed)))
+            continue
+        start = float(shape.onset_s)
+        end = math.inf if type(shape).__name__ == "Sum" else float(getattr(shape, "end_s", math.inf))
+        value = float(shape.value(start))
+        if value == 0.0:  # stuck where it is
+            out.append((f.channel, SensorFault("stuck", Step(start, 1.0, end), seed=fseed)))
+        else:  # stuck at the value
+            out.append((f.channel, SensorFault("scale", Step(start, -1.0, end), seed=fseed)))
+            out.append((f.channel, SensorFault("bias", Step(start, value, end), seed=fseed)))
     return out
 
 

@@ -80,11 +80,41 @@ def signal_names() -> tuple[str, ...]:
 
 def check_scenario(scenario) -> list[tuple[tuple, str]]:
     """What this runner cannot fly, as ``[(model path, message)]`` (the CLI's pre-flight hook): a link
-    fault whose shape would fly silently wrong (:func:`~aftc_flight.flight.faults.link_magnitude_issue`).
-    Actuator, sensor and link faults are flown."""
+    fault whose shape would fly silently wrong (:func:`~aftc_flight.flight.faults.link_magnitude_issue`),
+    and an initial condition JSBSim cannot trim (with ``initial.trim``: the trim is tried on a fresh
+    plant at the scenario's step and surface limits, a few ms; the scenario's own validation already
+    refuses conditions clearly outside the envelope, :mod:`aftc_flight.scenario.envelope`, and this
+    settles the edges). Actuator, sensor and link faults are flown."""
     dt = float(scenario.dt_s)
-    return [(("faults", i, "shape"), msg) for i, msg in
-            unsupported_faults(scenario.faults, dt, int(round(scenario.duration_s / dt)), scenario.seed)]
+    issues = [(("faults", i, "shape"), msg) for i, msg in
+              unsupported_faults(scenario.faults, dt, int(round(scenario.duration_s / dt)), scenario.seed)]
+    msg = trim_issue(scenario)
+    if msg is not None:
+        issues.append((("initial", "airspeed_mps"), msg))
+    return issues
+
+
+def trim_issue(scenario) -> str | None:
+    """Why the run's set-up (JSBSim plant, limits, initial condition, trim) would fail, or None."""
+    ini = scenario.initial
+    if not ini.trim:
+        return None
+    try:
+        io = JSBSimIO.create(float(scenario.dt_s))
+    except ValueError as e:
+        return str(e).splitlines()[0]
+    try:
+        from ..airframe.data import load_airframe_data
+
+        data = load_airframe_data()
+        u_min, u_max, rate = _limits(scenario, data)
+        io.set_limits(u_min, u_max, rate if rate is not None else data.rate_limit_dps * D2R)
+        io.start(ini.airspeed_mps, ini.altitude_m, ini.heading_rad, ini.latitude_rad, ini.longitude_rad, True)
+    except (ValueError, RuntimeError) as e:
+        return f"the run would not start: {str(e).splitlines()[0]}"
+    finally:
+        io.plant.close()
+    return None
 
 
 def _limits(scenario, data) -> tuple[np.ndarray, np.ndarray, float | None]:

@@ -18,6 +18,15 @@ removed by :meth:`SensorModel.clear_runtime`. μ is measured as its own signal: 
 reach it. (The seed's chapter-4 FDI monitors actuators only: a sensor fault is something the active
 FTC is *not* designed to detect or isolate; its actuator FDI may read it as an actuator fault.)
 
+A scenario ``stuck`` sensor fault means what it means on an actuator
+(:func:`~aftc_flight.flight.faults.sensor_faults` builds it): over the shape's window (``start_s`` to
+its end) the reading is held at the shape's value at onset when that is non-zero (``alpha`` stuck with
+``amplitude_deg: 5`` reads 5°; built as a −100 % gain error followed by +5°, the same arithmetic in
+the compiled sensor kernel), or at the reading it had at onset when the value there is 0
+(``amplitude: 0``; the core ``SensorFault("stuck")`` latch on a unit step over the window). The core
+``SensorFault("stuck", shape)`` itself (run-time injections, direct use) holds the reading at onset
+wherever its shape is non-zero, whatever the value.
+
 Measurement-link faults (``delay``, ``dropout`` on the same channels; :mod:`aftc_flight.flight.links`)
 act last: the link carries the sensor's output (truth + bias + noise + sensor faults) to the
 controller, which receives the delayed or held sample. They are part of :meth:`SensorModel.fault_error`
@@ -100,6 +109,7 @@ def _sigma_from(section: dict[str, float], name: str) -> float:
 
 
 _ZERO3 = np.zeros(3)
+
 
 
 class SensorModel:

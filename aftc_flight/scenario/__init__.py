@@ -5,7 +5,10 @@ Public API (one line each)
 load_scenario(path) -> ScenarioBase
     Load a YAML file, merge its ``extends`` chain, validate; raises :class:`ScenarioError`.
 ScenarioError, ScenarioIssue
-    Error with ``.issues`` (file, line, col, key, message); ``str()`` gives ``file:LINE:COL: key: message`` lines.
+    Error with ``.issues`` (file, line, col, key, message, severity); ``str()`` gives ``file:LINE:COL: key: message`` lines.
+scenario_warnings(path, scenario=None) -> list[ScenarioIssue]
+    Where a valid scenario leaves the plant data's validity (``severity="warning"``, ``str()`` gives
+    ``file:LINE:COL: key: warning: message``); never an error: print them and run.
 Scenario, SCENARIO_ADAPTER, validate_scenario(mapping)
     The discriminated union (on ``plant``) of the plant scenarios and its pydantic TypeAdapter.
 ScenarioBase, YF22Scenario, PEMFCScenario, LFCScenario
@@ -48,8 +51,15 @@ A field ``<stem>_<si>`` (``heading_rad``, ``start_s``) also accepts ``<stem>_<un
 (``heading_deg``, ``start_ms``); ``amplitude``/``offset`` of a fault shape accept any unit that fits the
 fault's channel and mode (``amplitude_deg`` on a surface, ``amplitude_dps`` on the p gyro, plain
 ``amplitude`` only for pu, atm, fractions and gains: a bare number on an angle, rate or speed channel is
-refused unless it is 0). Giving both spellings of one key is an error. Top-level keys starting with
-``x-`` are ignored (YAML anchors).
+refused unless it is 0). Giving both spellings of one key in one file is an error; a file that
+``extends`` a base replaces the base's spelling with its own (``airspeed_kts`` over ``airspeed_mps``).
+Top-level keys starting with ``x-`` are ignored (YAML anchors).
+
+What a run would refuse is refused here too (:mod:`aftc_flight.scenario.checks`): more steps than a run
+can hold (:data:`~aftc_flight.scenario.checks.MAX_SAMPLES`); on the YF-22 a step above 0.05 s, an initial
+condition outside the trimmable envelope (:mod:`aftc_flight.scenario.envelope`), faults beyond a
+surface's stop or travel, overlapping faults where one would silently override the other; on the PEMFC
+and LFC link faults and the other configurations their runners refuse.
 """
 
 from .commands import (
@@ -62,6 +72,7 @@ from .commands import (
     TableSegment,
     profile_values,
 )
+from .checks import scenario_warnings
 from .errors import ScenarioError, ScenarioIssue
 from .loader import issue_at, scenario_sha256
 from .model import (
@@ -102,6 +113,6 @@ __all__ = [
     "Outputs", "PEMFCScenario", "Scenario", "ScenarioBase", "YF22Scenario", "load_scenario", "validate_scenario",
     "IntermittentShape", "RampShape", "Shape", "SineShape", "SquareShape", "StepShape", "SumShape",
     "TriangleShape", "UNITS", "split_unit", "to_si", "dump_scenario", "scenario_json_schema", "issue_at",
-    "PEMFCInitial", "LFCInitial", "YF22Initial", "Reference",
+    "PEMFCInitial", "LFCInitial", "YF22Initial", "Reference", "scenario_warnings",
 ]
 from .model import LFCInitial, PEMFCInitial, Reference, YF22Initial  # noqa: E402

@@ -21,6 +21,10 @@ class ScenarioIssue:
         Dotted path of the key (``faults[0].shape.amplitude_deg``); ``""`` for a whole-file problem.
     message : str
         What is wrong.
+    severity : {"error", "warning"}
+        ``"warning"``: the scenario runs, but leaves what the plant data are valid for
+        (:func:`aftc_flight.scenario.scenario_warnings`); ``str()`` then reads
+        ``file:LINE:COL: key: warning: message``.
     """
 
     file: str
@@ -28,10 +32,12 @@ class ScenarioIssue:
     col: int
     key: str
     message: str
+    severity: str = "error"
 
     def __str__(self) -> str:
         where = f"{self.file}:{self.line}:{self.col}"
-        return f"{where}: {self.key}: {self.message}" if self.key else f"{where}: {self.message}"
+        msg = f"warning: {self.message}" if self.severity == "warning" else self.message
+        return f"{where}: {self.key}: {msg}" if self.key else f"{where}: {msg}"
 
 
 class ScenarioError(ValueError):

@@ -138,8 +138,19 @@ def read_yaml(path: str) -> Located:
     return Located(data, locs, [path])
 
 
+def _quantity_key(key: Any) -> Any:
+    """What a key names regardless of its unit spelling: ``airspeed_kts``, ``airspeed_mps`` -> ``airspeed``;
+    ``amplitude``, ``amplitude_deg`` -> ``amplitude``; keys without a unit suffix name themselves."""
+    return split_unit(key)[0] if isinstance(key, str) else key
+
+
 def _merge(base: Located, child: Located) -> Located:
-    """Mappings merge key by key, anything else (lists included) is replaced by the child's value."""
+    """Mappings merge key by key, anything else (lists included) is replaced by the child's value.
+
+    A child key replaces the base's spellings of the same quantity in other units (``airspeed_kts`` in
+    the child over ``airspeed_mps`` in the base): what the child says wins, as for the same key. (Two
+    spellings in one file stay an error, reported by validation.)
+    """
     locs = dict(base.locs)
 
     def merge(b: Any, c: Any, path: Path_) -> Any:
@@ -149,11 +160,20 @@ def _merge(base: Located, child: Located) -> Located:
                 if k in b:
                     out[k] = merge(b[k], v, path + (k,))
                 else:
+                    q = _quantity_key(k)
+                    for other in [o for o in b if o != k and o not in c and _quantity_key(o) == q]:
+                        del out[other]  # the base's spelling in another unit: replaced by the child's
+                        _drop(path + (other,))
                     out[k] = v
                     _take(path + (k,))
             return out
         _take(path)
         return c
+
+    def _drop(prefix: Path_) -> None:
+        n = len(prefix)
+        for p in [p for p in locs if p[:n] == prefix]:
+            del locs[p]
 
     def _take(prefix: Path_) -> None:
         n = len(prefix)
@@ -427,16 +447,17 @@ def load_scenario_file(path: str | os.PathLike[str]) -> Any:
         raise ScenarioError(_issues_from_validation(located, exc)) from None
 
 
-def issue_at(path: str | os.PathLike[str], loc: Path_, message: str) -> ScenarioIssue:
+def issue_at(path: str | os.PathLike[str], loc: Path_, message: str, severity: str = "error") -> ScenarioIssue:
     """A :class:`ScenarioIssue` for the key at ``loc`` (model path, e.g. ``("faults", 0, "channel")``) of a file.
 
-    For checks made after validation (e.g. a plant runner that does not support a fault mode): the
-    position is found the same way as for validation errors (unit spellings, closest parent).
+    For checks made after validation (e.g. a plant runner that does not support a fault mode) and for
+    warnings (``severity="warning"``): the position is found the same way as for validation errors
+    (unit spellings, closest parent).
     """
     located = resolve(os.fspath(path))
     found_loc, found = _locate(located, tuple(loc))
     key = _format(found if found and len(found) == len(loc) else tuple(loc))
-    return ScenarioIssue(found_loc.file, found_loc.line, found_loc.col, key, message)
+    return ScenarioIssue(found_loc.file, found_loc.line, found_loc.col, key, message, severity)
 
 
 def scenario_sha256(path: str | os.PathLike[str]) -> str:

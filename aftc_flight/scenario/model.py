@@ -19,6 +19,7 @@ from pydantic import Field, TypeAdapter, field_serializer, field_validator, mode
 from aftc_flight.plants import PLANTS, PlantDescriptor
 
 from ._base import KeyedError, Section, convert_number, is_number
+from .checks import check_pemfc_lfc, check_samples, check_yf22
 from .commands import Segment, profile_values
 from .shapes import IntermittentShape, Shape, SumShape, iter_leaf_shapes
 from .units import UNITS, split_unit
@@ -544,6 +545,7 @@ class ScenarioBase(Section):
     def _check_timing(self) -> "ScenarioBase":
         if self.dt_s is not None and self.dt_s > self.duration_s:
             raise KeyedError(("dt_s",), f"step {self.dt_s:g} s is longer than the run ({self.duration_s:g} s)")
+        check_samples(self.duration_s, self.dt_s)
         for i, fault in enumerate(self.faults):
             start = fault.shape.first_start_s()
             if start >= self.duration_s:
@@ -600,6 +602,11 @@ class YF22Scenario(ScenarioBase):
     sensors: YF22Sensors = Field(default_factory=YF22Sensors)
     model_error: YF22ModelError = Field(default_factory=YF22ModelError)
 
+    @model_validator(mode="after")
+    def _check_flyable(self) -> "YF22Scenario":
+        check_yf22(self)  # step, trim envelope, fault sizes vs the stops, overlapping faults (checks.py)
+        return self
+
 
 class PEMFCScenario(ScenarioBase):
     """A PEM fuel-cell run (seed chapter 5)."""
@@ -613,6 +620,11 @@ class PEMFCScenario(ScenarioBase):
     initial: PEMFCInitial = Field(default_factory=PEMFCInitial)
     sensors: _PEMFCSensors = Field(default_factory=_PEMFCSensors)
 
+    @model_validator(mode="after")
+    def _check_flyable(self) -> "PEMFCScenario":
+        check_pemfc_lfc(self)  # link faults, partial initial state, thresholds (checks.py)
+        return self
+
 
 class LFCScenario(ScenarioBase):
     """A two-area load-frequency-control run under false-data injection (seed chapter 6)."""
@@ -625,6 +637,11 @@ class LFCScenario(ScenarioBase):
     detector: _LFCDetector = Field(default_factory=_LFCDetector)
     initial: LFCInitial = Field(default_factory=LFCInitial)
     sensors: _LFCSensors = Field(default_factory=_LFCSensors)
+
+    @model_validator(mode="after")
+    def _check_flyable(self) -> "LFCScenario":
+        check_pemfc_lfc(self)  # link faults, stuck sensors that inject nothing (checks.py)
+        return self
 
 
 #: The scenario type: one of the plant scenarios, selected by the ``plant`` key.

@@ -44,7 +44,7 @@ commands:
 faults:
   - channel: aileron
     mode: bias
-    shape: {type: triangle, start_s: 10, rise_s: 5, fall_s: 5, amplitude_deg: 55}
+    shape: {type: triangle, start_s: 10, rise_s: 5, fall_s: 5, amplitude_deg: 45}
   - channel: p
     mode: bias
     shape: {type: step, start_ms: 20000, amplitude_dps: 2}
@@ -61,7 +61,7 @@ def test_units_are_converted_to_si(tmp_path):
     assert sc.limits.aileron_rad == pytest.approx(math.radians(25))
     assert sc.limits.rate_radps == pytest.approx(math.radians(120))
     assert sc.sensors.noise == pytest.approx({"p": math.radians(0.5), "alpha": math.radians(0.1), "vt": 0.2})
-    assert sc.faults[0].shape.amplitude == pytest.approx(math.radians(55))
+    assert sc.faults[0].shape.amplitude == pytest.approx(math.radians(45))
     assert sc.faults[1].shape.start_s == pytest.approx(20.0)
     assert sc.faults[1].shape.amplitude == pytest.approx(math.radians(2))
     assert sc.detector.thresholds == pytest.approx({"aileron": math.radians(2.0)})
@@ -199,7 +199,7 @@ def test_dump_spells_units_of_dimensional_channels(tmp_path):
 
     sc = load_scenario(write(tmp_path, "a.yaml", YF22))
     d = dump_scenario(sc)
-    assert d["faults"][0]["shape"]["amplitude_rad"] == pytest.approx(math.radians(55))
+    assert d["faults"][0]["shape"]["amplitude_rad"] == pytest.approx(math.radians(45))
     assert "amplitude" not in d["faults"][0]["shape"]
     assert d["sensors"]["noise"] == pytest.approx({"p_radps": math.radians(0.5), "alpha_rad": math.radians(0.1),
                                                    "vt_mps": 0.2})

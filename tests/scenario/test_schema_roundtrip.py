@@ -41,6 +41,22 @@ LOADER_ONLY = {
     "missing_name": "the schema leaves `name` to the loader so that base files validate in editors",
     "nan_duration": "NaN is not a JSON number; a JSON Schema cannot speak of it",
     "infinite_amplitude": "Infinity is not a JSON number; a JSON Schema cannot speak of it",
+    # what a run would refuse (aftc_flight/scenario/checks.py): plant physics and relations between keys
+    "yf22_dt_too_long": "the step bound is the yf22 plant's; dt_s is shared by all plants",
+    "airspeed_outside_trim_envelope": "the trimmable envelope depends on the altitude",
+    "airspeed_below_trim_envelope": "the trimmable envelope depends on the altitude",
+    "altitude_at_ground": "the crash altitude is the runner's; the schema only says > 0",
+    "too_many_samples": "compares duration_s with dt_s",
+    "pemfc_too_many_samples": "compares duration_s with dt_s",
+    "bias_beyond_travel": "the stop comes from limits or the aircraft data",
+    "hardover_beyond_stop": "the stop comes from limits or the aircraft data",
+    "stuck_beyond_scenario_limit": "the stop comes from limits or the aircraft data",
+    "overlapping_holding_faults": "compares two faults",
+    "overlapping_stuck_and_bias": "compares two faults",
+    "overlapping_sensor_stuck": "compares two faults",
+    "pemfc_link_fault": "the fault model is shared by all plants; the pemfc runner has no links",
+    "pemfc_partial_initial": "all or none of five keys",
+    "lfc_stuck_sensor_zero": "depends on the mode and the plant",
 }
 
 
