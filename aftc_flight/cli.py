@@ -397,8 +397,18 @@ def _runner_issues(scenario: Any, path: str, runner: Any) -> list[str]:
 # ------------------------------------------------------------------------------------------ commands
 
 
+def _print_warnings(path: str, scenario: Any) -> None:
+    """``file:LINE:COL: key: warning: ...`` lines (stderr, even with --quiet): where the scenario leaves
+    what the plant's data are valid for. They never stop a run."""
+    from aftc_flight.scenario import scenario_warnings
+
+    for warning in scenario_warnings(path, scenario):
+        print(warning, file=sys.stderr)
+
+
 def _prepare(args: argparse.Namespace) -> Any:
     scenario = _load(args.scenario)
+    _print_warnings(args.scenario, scenario)
     args._truncated_from_s = None
     if args.duration is not None:
         if not args.duration > 0:
@@ -527,6 +537,7 @@ def cmd_campaign(args: argparse.Namespace, argv: Sequence[str]) -> int:
     scenarios: list[tuple[str, Any, float | None]] = []
     for path in args.scenarios:
         sc = _load(path)
+        _print_warnings(path, sc)
         truncated = None
         if args.duration is not None and args.duration < sc.duration_s:
             truncated = sc.duration_s
@@ -711,6 +722,7 @@ def cmd_validate(args: argparse.Namespace, argv: Sequence[str]) -> int:
             bad += 1
             print("\n".join(issues), file=sys.stderr)
             continue
+        _print_warnings(path, sc)
         if not args.quiet:
             print(f"ok  {path}  (plant {sc.plant}, {sc.duration_s:g} s, {len(sc.faults)} fault(s), "
                   f"controllers {', '.join(sc.controllers)})")

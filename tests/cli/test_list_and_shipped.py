@@ -55,3 +55,20 @@ def test_shipped_scenarios_by_name(tmp_path, capsys, monkeypatch):
     out = capsys.readouterr().out
     assert out.count("ok  ") == 2 and str(SCENARIOS_DIR) in out
     assert cli.main(["validate", "paper/no_such_case"]) == cli.EXIT_BAD_INPUT
+
+
+def test_warnings_are_printed_by_validate_and_run_without_failing(tmp_path, capsys):
+    path = tmp_path / "warn.yaml"
+    path.write_text(textwrap.dedent(f"""\
+        extends: {SCENARIOS_DIR / 'base' / 'yf22_paper.yaml'}
+        name: warn
+        duration_s: 0.5
+        commands:
+          alpha_deg: [{{type: constant, value: 14}}]
+    """), encoding="utf-8")
+    assert cli.main(["validate", str(path)]) == 0
+    err = capsys.readouterr().err
+    assert f"{path}:5:3: commands.alpha_deg: warning: " in err and err.count("\n") == 1
+    assert cli.main(["run", str(path), "--controller", "ndi", "--engine", "python", "--quiet", "--no-plots",
+                     "--out", str(tmp_path / "o")]) == 0
+    assert "warning: " in capsys.readouterr().err  # even with --quiet
