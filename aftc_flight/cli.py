@@ -47,6 +47,7 @@ from typing import Any, Callable, Iterator, Sequence
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 from aftc_flight import plants  # noqa: E402  (after the BLAS setting)
+from aftc_flight.errors import BadInput  # noqa: E402
 from aftc_flight.runtime import (  # noqa: E402
     STATUS_CRASHED,
     STATUS_DIVERGED,
@@ -61,11 +62,7 @@ EXIT_BAD_INPUT = 2
 EXIT_ABNORMAL = 3
 EXIT_INTERRUPTED = 130
 
-__all__ = ["main", "EXIT_OK", "EXIT_BAD_INPUT", "EXIT_ABNORMAL", "EXIT_INTERRUPTED", "StopFlag"]
-
-
-class BadInput(Exception):
-    """A problem with the command line or the scenario, reported as one or more lines, exit 2."""
+__all__ = ["main", "BadInput", "EXIT_OK", "EXIT_BAD_INPUT", "EXIT_ABNORMAL", "EXIT_INTERRUPTED", "StopFlag"]
 
 
 class StopFlag:

@@ -7,6 +7,7 @@ import sys
 from pathlib import Path
 from typing import Any, Callable, Sequence
 
+from ..errors import BadInput
 from ..runtime import Sink
 from .errors import TelemetryError
 from .pacer import Pacer
@@ -208,7 +209,7 @@ def cli_sinks(args: Any, *, out_dir: Path, controller: str, scenario: Any) -> li
             spawn_fallback_path=str(Path(out_dir) / "telemetry_<controller>.rrd") if compare else None,
         )
     except TelemetryError as exc:
-        raise _cli_bad_input()(f"aftc-flight: {exc}") from None
+        raise BadInput(f"aftc-flight: {exc}") from None
 
 
 def _once_per_command(args: Any) -> Callable[[str], None]:
@@ -247,14 +248,3 @@ def injected_faults(sinks: Sequence[Any]) -> list[dict[str, Any]]:
         if get is not None:
             out.extend(get())
     return out
-
-
-def _cli_bad_input() -> type[Exception]:
-    """The CLI's bad-input error class (exit code 2), also when the CLI runs as ``python -m``."""
-    main = sys.modules.get("__main__")
-    spec = getattr(main, "__spec__", None)
-    if spec is not None and spec.name == "aftc_flight.cli" and hasattr(main, "BadInput"):
-        return main.BadInput  # type: ignore[union-attr]
-    from ..cli import BadInput
-
-    return BadInput
