@@ -15,19 +15,16 @@ the same order as the core's Python reference (``aftc_flight.core``), which stay
 
 No fastmath: results equal the Python reference to rounding (tested in ``tests/pemfc_lfc``).
 
-Cache caveat: numba's on-disk cache (``pemfc_lfc/__pycache__/*.nbi, *.nbc``) is keyed on the file of
-the *cached* function only; the run kernels in ``lfc_kernel.py`` / ``pemfc_kernel.py`` inline these
-functions, so after editing this module touch those two files (or delete the ``.nbi``/``.nbc`` files)
-or they keep running the old machine code.
+The kernels are declared with :func:`aftc_flight.jit.kernel` (a cache that is fresh against every
+module a kernel inlines).
 """
 
 from __future__ import annotations
 
 import math
 
-import numba
-
 from aftc_flight.fast.fdi_kernel import nnas_channel_update
+from aftc_flight.jit import kernel
 
 #: per-channel NNAS state row length (core fast-path layout)
 NNAS_STATE_LEN = 18
@@ -35,7 +32,7 @@ NNAS_STATE_LEN = 18
 CHANGE_NONE, CHANGE_DETECTION, CHANGE_CLEAR = 0, 1, 2
 
 
-@numba.njit(cache=True)
+@kernel
 def nnas_update(st, r, eta, r_floor):
     r"""One sample of an m = n = 1 NNAS channel; returns ``(ok, M(k+1))``, ``st`` updated in place.
 
@@ -55,7 +52,7 @@ def nnas_update(st, r, eta, r_floor):
     return True, m_next
 
 
-@numba.njit(cache=True)
+@kernel
 def detector_step(t_s, est, th, cl, need, alarm, count, run_start, change, onset):
     """One sample of the core threshold detector on ``est`` (per channel).
 
@@ -96,7 +93,7 @@ def detector_step(t_s, est, th, cl, need, alarm, count, run_start, change, onset
     return -1
 
 
-@numba.njit(cache=True)
+@kernel
 def analyzer_step(t_s, alarm, rho, tol, need, count, since, failed, declared):
     """One sample of the core fault analyzer (seed Algorithm 1, generalised).
 

@@ -22,8 +22,9 @@ explicit loops; see ``tests/pemfc_lfc/test_compiled_engines.py``). No fastmath.
 from __future__ import annotations
 
 
-import numba
 import numpy as np
+
+from aftc_flight.jit import kernel
 
 from .fdi_kernel import detector_step, nnas_update
 
@@ -34,7 +35,7 @@ N = 10
 N_ROW = 54
 
 
-@numba.njit(cache=True)
+@kernel
 def lfc_run_steps(k0, k1, t_arr, x, x_hat, injected, f_ch, f_vals, bias, has_bias, noise, has_noise,
                   C, c_identity, monitored, nnas_st, eta, r_floor, rejected,
                   th, cl, need, alarm, count, run_start,

@@ -26,8 +26,9 @@ from __future__ import annotations
 
 import math
 
-import numba
 import numpy as np
+
+from aftc_flight.jit import kernel
 
 from ._common import A_BIAS, A_FLOAT, A_LOE, A_STUCK
 from .fdi_kernel import analyzer_step, detector_step, nnas_update
@@ -45,7 +46,7 @@ S_DT, S_K1, S_K2, S_TAU, S_UMIN, S_UMAX, S_ACTIVE, S_TAU_RHO = range(8)
 N_CS = 22
 
 
-@numba.njit(cache=True)
+@kernel
 def _rhs(p_h2, p_wa, p_o2, p_n2, p_wc, n_a, n_c, c1i, c2i, c, out):
     """(5.1)-(5.5), the closure ``rhs`` of :func:`pemfc_lfc.pemfc_model.make_fast_rk4`."""
     ka = c[C_KA]
@@ -61,7 +62,7 @@ def _rhs(p_h2, p_wa, p_o2, p_n2, p_wc, n_a, n_c, c1i, c2i, c, out):
     out[4] = kc * (n_c * ppc / (pc - ppc) + c1i - (n_c + c1i + c2i) * p_wc / pc + c2i)
 
 
-@numba.njit(cache=True)
+@kernel
 def rk4_step(x, u0, u1, i, dt, c, k1, k2, k3, k4):
     """One RK4 step of (5.1)-(5.5) in place on ``x`` (:func:`pemfc_lfc.pemfc_model.make_fast_rk4`)."""
     n_a = u0 * c[C_NA]
@@ -84,20 +85,20 @@ def rk4_step(x, u0, u1, i, dt, c, k1, k2, k3, k4):
         x[j] = x[j] + s * (k1[j] + 2.0 * (k2[j] + k3[j]) + k4[j])
 
 
-@numba.njit(cache=True)
+@kernel
 def py_clip(lo, hi, v):
     """``min(hi, max(lo, v))`` with Python's builtin semantics (``max(lo, nan)`` is ``lo``)."""
     m = v if v > lo else lo
     return m if m < hi else hi
 
 
-@numba.njit(cache=True)
+@kernel
 def _lowpass(state, sample, dt, tau):
     """Backward-Euler first-order low-pass (:func:`pemfc_lfc.pemfc_control.lowpass_step`)."""
     return state + dt / (tau + dt) * (sample - state)
 
 
-@numba.njit(cache=True)
+@kernel
 def pemfc_run_steps(k0, k1, t_arr, x, i_fc, load_a, ref, s_vals, s_ch, bias, sigma, noise, has_noise,
                     a_ch, a_mode, a_vals, a_limit, a_onset, a_last,
                     c, s, cs, nnas_st, fresh_st, eta, r_floor, rejected,

@@ -23,8 +23,6 @@ adaptive_kernel adaptive FTC (RBF compensator of ref. [178]): ``adaptive_step``,
 sensor_kernel  truth, sensor model and sensor faults; plan_kernel: the guidance plan
 loop_kernel    the step kernels; loop: ``covers`` and ``run`` (the runner's contract)
 
-Numba's on-disk cache (``__pycache__/*.nbi, *.nbc``) is keyed on each function's own file: after
-editing a kernel module, delete the cache files of the modules that call it (``ftc_kernel`` guards
-itself with a checksum of its sources and refuses stale code with a one-line error; ``loop_kernel``
-inlines ``indi_kernel``, ``adaptive_kernel`` and ``ndi_kernel`` without such a guard).
+The kernels are declared with :func:`aftc_flight.jit.kernel`: numba's on-disk cache is checked against
+every module a kernel inlines, so an edit never leaves stale machine code behind.
 """

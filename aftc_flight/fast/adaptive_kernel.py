@@ -39,9 +39,9 @@ from __future__ import annotations
 
 import math
 
-import numba
 import numpy as np
 
+from ..jit import kernel
 from . import ndi_kernel as nk
 from .layout import M_P, M_SURF, N_SURF, O_SURF, O_THROTTLE, O_WCMD
 
@@ -84,7 +84,7 @@ def pack_adaptive(ctrl) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]
     return pn, sn, pa, sa
 
 
-@numba.njit(cache=True)
+@kernel
 def adaptive_step(pn, sn, pa, sa, meas, cmd, out):
     """One step of ``AdaptiveFTCController.step`` (module docstring). Writes ``out[O_SURF:O_SURF+6]``,
     ``out[O_THROTTLE]``, ``out[O_WCMD:O_WCMD+3]``; advances the NDI state, the alarm and the weights."""

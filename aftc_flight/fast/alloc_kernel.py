@@ -53,9 +53,9 @@ from __future__ import annotations
 
 import math
 
-import numba
 import numpy as np
 
+from ..jit import kernel
 from .layout import N_SURF
 
 PA_T = 0
@@ -111,7 +111,7 @@ def pack_alloc(allocator) -> tuple[np.ndarray, np.ndarray]:
 
 
 # ------------------------------------------------------------------ small helpers
-@numba.njit(cache=True, _nrt=False)
+@kernel(_nrt=False)
 def clip_float(y, lo, hi):
     """``np.minimum(np.maximum(y, lo), hi)`` with numpy's NaN propagation (``filters.clip_float``)."""
     if y >= lo:
@@ -127,7 +127,7 @@ def clip_float(y, lo, hi):
     return math.nan
 
 
-@numba.njit(cache=True, _nrt=False)
+@kernel(_nrt=False)
 def _inv3_t(a00, a01, a02, a10, a11, a12, a20, a21, a22):
     """Adjugate inverse of ``allocation.inv3`` on scalars: ``(ok, (9 entries row-major))``."""
     c00 = a11 * a22 - a12 * a21
@@ -143,7 +143,7 @@ def _inv3_t(a00, a01, a02, a10, a11, a12, a20, a21, a22):
                   c20 * d, (a01 * a20 - a00 * a21) * d, (a00 * a11 - a01 * a10) * d)
 
 
-@numba.njit(cache=True, _nrt=False)
+@kernel(_nrt=False)
 def inv3(a, out):
     r"""Inverse of a 3×3 matrix by its adjugate, :math:`A^{-1} = \mathrm{adj}(A)/\det A` (``allocation.inv3``).
 
@@ -158,7 +158,7 @@ def inv3(a, out):
     return ok
 
 
-@numba.njit(cache=True, _nrt=False)
+@kernel(_nrt=False)
 def mul3(m, v, out):
     """3×3 matrix times 3-vector into ``out`` (``allocation.mul3``)."""
     v0 = v[0]
@@ -169,7 +169,7 @@ def mul3(m, v, out):
     out[2] = m[2, 0] * v0 + m[2, 1] * v1 + m[2, 2] * v2
 
 
-@numba.njit(cache=True, _nrt=True)
+@kernel(_nrt=True)
 def _matvec(a, x):
     """a @ x for a 2-D ``a`` and 1-D ``x`` (plain loops, left-to-right sums)."""
     k, n = a.shape
@@ -182,7 +182,7 @@ def _matvec(a, x):
     return y
 
 
-@numba.njit(cache=True, _nrt=True)
+@kernel(_nrt=True)
 def _all_finite2(a):
     for i in range(a.shape[0]):
         for j in range(a.shape[1]):
@@ -191,7 +191,7 @@ def _all_finite2(a):
     return True
 
 
-@numba.njit(cache=True, _nrt=True)
+@kernel(_nrt=True)
 def ganging_of(pa):
     """The ganging matrix T (6×3) as a new array."""
     t = np.empty((N_SURF, 3))
@@ -201,7 +201,7 @@ def ganging_of(pa):
     return t
 
 
-@numba.njit(cache=True, _nrt=False)
+@kernel(_nrt=False)
 def _gin_entry(pa, b, i, j):
     s = 0.0
     for k in range(N_SURF):
@@ -209,7 +209,7 @@ def _gin_entry(pa, b, i, j):
     return s
 
 
-@numba.njit(cache=True, _nrt=False)
+@kernel(_nrt=False)
 def ganged_gin(pa, b, out):
     r""":math:`g_{in} = B T` (3×3), the seed's ganged control matrix of eq. (4.18), into ``out``."""
     for i in range(3):
@@ -223,7 +223,7 @@ def ganged_gin(pa, b, out):
 _EPS = 2.220446049250313e-16
 
 
-@numba.njit(cache=True, _nrt=True)
+@kernel(_nrt=True)
 def sym_eig(a):
     """Eigen-decomposition of a small symmetric matrix by cyclic Jacobi rotations.
 
@@ -272,7 +272,7 @@ def sym_eig(a):
     return lam, v
 
 
-@numba.njit(cache=True, _nrt=True)
+@kernel(_nrt=True)
 def pinv_psd(g, rcond):
     r"""Pseudo-inverse of a symmetric positive semidefinite matrix, as ``numpy.linalg.pinv(g, rcond)``.
 
@@ -295,7 +295,7 @@ def pinv_psd(g, rcond):
     return out
 
 
-@numba.njit(cache=True, _nrt=True)
+@kernel(_nrt=True)
 def lstsq_qr(a, y):
     r"""Least-squares solution of :math:`\min\|a x - y\|` for a full-column-rank ``a`` (m ≥ n), by
     Householder QR (as ``numpy.linalg.lstsq`` to rounding in that case).
@@ -351,7 +351,7 @@ def lstsq_qr(a, y):
     return True, x
 
 
-@numba.njit(cache=True, _nrt=True)
+@kernel(_nrt=True)
 def lstsq_min_norm(a, y):
     r"""Minimum-norm least squares :math:`a^{+} y` for any ``a``: QR when ``a`` has full column rank,
     else :math:`a^T (a a^T)^{+} y` (the rank-deficient case, cutoff ``eps·max(m, n)`` of the
@@ -379,7 +379,7 @@ def lstsq_min_norm(a, y):
 
 
 # ------------------------------------------------------------------ solvers
-@numba.njit(cache=True, _nrt=True)
+@kernel(_nrt=True)
 def weighted_pinv(b, w_inv):
     r"""Weighted minimum-norm right inverse :math:`W^{-1}B^T(BW^{-1}B^T)^{+}` (``allocation.weighted_pinv``).
 
@@ -411,7 +411,7 @@ def weighted_pinv(b, w_inv):
     return out
 
 
-@numba.njit(cache=True, _nrt=True)
+@kernel(_nrt=True)
 def redistributed_pinv(b, nu, u_min, u_max, w_inv, u_pref, u_out):
     r"""Redistributed weighted pseudo-inverse with position limits (``allocation.redistributed_pinv``).
 
@@ -468,7 +468,7 @@ def redistributed_pinv(b, nu, u_min, u_max, w_inv, u_pref, u_out):
         u_out[j] = u[j]
 
 
-@numba.njit(cache=True, _nrt=True)
+@kernel(_nrt=True)
 def priority_wls(b, nu, u_min, u_max, w_axis, lam, free_in, u_pref, u_out):
     r"""Bounded, axis-weighted regularised least squares (``allocation.priority_wls``).
 
@@ -530,7 +530,7 @@ def priority_wls(b, nu, u_min, u_max, w_axis, lam, free_in, u_pref, u_out):
 
 
 # ------------------------------------------------------------------ the Allocator's methods
-@numba.njit(cache=True, _nrt=False)
+@kernel(_nrt=False)
 def _ganged_tail(pa, b, nu, ok, gi, v_out):
     """Rest of ``Allocator.ganged_virtual`` once g_in^-1 is known (``ok`` False: singular)."""
     if ok:
@@ -548,7 +548,7 @@ def _ganged_tail(pa, b, nu, ok, gi, v_out):
     _ganged_redistribute(pa, b, nu, v_out)
 
 
-@numba.njit(cache=True, _nrt=True)
+@kernel(_nrt=True)
 def _ganged_redistribute(pa, b, nu, v_out):
     """A channel saturates (or g_in is singular): redistribute within the channel limits."""
     g_in = np.empty((3, 3))
@@ -561,7 +561,7 @@ def _ganged_redistribute(pa, b, nu, v_out):
     redistributed_pinv(g_in, nu, lo, hi, np.ones(3), np.zeros(3), v_out)
 
 
-@numba.njit(cache=True, _nrt=False)
+@kernel(_nrt=False)
 def _ganged_auto(pa, b, nu, v_out):
     """``Allocator.ganged_virtual(b, nu)`` (g_in^-1 computed here)."""
     ok, gi = _inv3_t(_gin_entry(pa, b, 0, 0), _gin_entry(pa, b, 0, 1), _gin_entry(pa, b, 0, 2),
@@ -570,7 +570,7 @@ def _ganged_auto(pa, b, nu, v_out):
     _ganged_tail(pa, b, nu, ok, gi, v_out)
 
 
-@numba.njit(cache=True, _nrt=False)
+@kernel(_nrt=False)
 def ganged_virtual(pa, b, nu, g_inv, inv_ok, v_out):
     r"""Channel deflections :math:`v = g_{in}^{-1}\nu` of seed eq. (4.23) within the channel limits
     (``Allocator.ganged_virtual``), redistributed when a channel saturates.
@@ -596,7 +596,7 @@ def ganged_virtual(pa, b, nu, g_inv, inv_ok, v_out):
         _ganged_auto(pa, b, nu, v_out)
 
 
-@numba.njit(cache=True, _nrt=False)
+@kernel(_nrt=False)
 def to_surfaces(pa, v, u_out):
     r"""Surface deflections :math:`\mathrm{clip}(T v)` within the surface limits (``Allocator.to_surfaces``)."""
     v0 = v[0]
@@ -607,14 +607,14 @@ def to_surfaces(pa, v, u_out):
         u_out[i] = clip_float(pa[o] * v0 + pa[o + 1] * v1 + pa[o + 2] * v2, pa[PA_LO + i], pa[PA_HI + i])
 
 
-@numba.njit(cache=True, _nrt=False)
+@kernel(_nrt=False)
 def alloc_reset(sa):
     """``Allocator.reset``: no surface failed, no frozen command."""
     for i in range(sa.shape[0]):
         sa[i] = 0.0
 
 
-@numba.njit(cache=True, _nrt=False)
+@kernel(_nrt=False)
 def declare_failed(sa, j, has_position, position_rad, has_command, command_rad):
     """``Allocator.declare_failed`` on surface index ``j``: drop it from the allocation, accounted at
     ``position_rad`` (``has_position``) or its measured position; its command frozen at
@@ -631,7 +631,7 @@ def declare_failed(sa, j, has_position, position_rad, has_command, command_rad):
         sa[SA_HCMD + j] = command_rad
 
 
-@numba.njit(cache=True, _nrt=False)
+@kernel(_nrt=False)
 def readmit(sa, j):
     """``Allocator.readmit`` on surface index ``j``: back into the allocation, no held position or
     frozen command."""
@@ -642,7 +642,7 @@ def readmit(sa, j):
     sa[SA_HCMD + j] = 0.0
 
 
-@numba.njit(cache=True, _nrt=False)
+@kernel(_nrt=False)
 def reconfigured(sa):
     """True once any surface is declared failed (``Allocator.reconfigured``)."""
     for j in range(N_SURF):
@@ -651,19 +651,19 @@ def reconfigured(sa):
     return False
 
 
-@numba.njit(cache=True, _nrt=False)
+@kernel(_nrt=False)
 def _frozen(sa, u):
     for j in range(N_SURF):
         if sa[SA_HOLD + j] != 0.0:
             u[j] = sa[SA_HCMD + j]
 
 
-@numba.njit(cache=True, _nrt=False)
+@kernel(_nrt=False)
 def _held_position(sa, j, surf_pos_rad):
     return sa[SA_FPOS + j] if sa[SA_HASPOS + j] != 0.0 else surf_pos_rad[j]
 
 
-@numba.njit(cache=True, _nrt=False)
+@kernel(_nrt=False)
 def _solve3(m, r, x):
     """Solve the 3×3 system ``m x = r`` by Gaussian elimination with partial pivoting (the order of
     LAPACK's getrf/getrs), in place: ``m`` and ``r`` are overwritten.
@@ -699,7 +699,7 @@ def _solve3(m, r, x):
     return True
 
 
-@numba.njit(cache=True, _nrt=False)
+@kernel(_nrt=False)
 def reganged_redistribute(pa, sa, g, rhs, v, off, t, lo, hi, free, res):
     r"""Clip-and-redistribute of the re-ganged inversion (``allocation.reganged_redistribute``, the same
     operations in the same order). ``v`` holds the unconstrained :math:`v + \mathrm{off}` on entry and the
@@ -782,7 +782,7 @@ def reganged_redistribute(pa, sa, g, rhs, v, off, t, lo, hi, free, res):
     return True
 
 
-@numba.njit(cache=True, _nrt=False)
+@kernel(_nrt=False)
 def reganged(pa, sa, b, nu, surf_pos_rad, off, u_out, ch_out):
     r"""The seed's ganged inversion (4.23) on the surfaces left (``Allocator._reganged``).
 
@@ -870,7 +870,7 @@ def reganged(pa, sa, b, nu, surf_pos_rad, off, u_out, ch_out):
     return True
 
 
-@numba.njit(cache=True, _nrt=False)
+@kernel(_nrt=False)
 def allocate(pa, sa, b, nu, surf_pos_rad, off, u_out, ch_out):
     r"""Surface commands for the virtual control ``nu`` (``Allocator.allocate``).
 
@@ -906,7 +906,7 @@ def allocate(pa, sa, b, nu, surf_pos_rad, off, u_out, ch_out):
     _allocate_priority(pa, sa, b, nu, surf_pos_rad, off, u_out, ch_out)
 
 
-@numba.njit(cache=True, _nrt=True)
+@kernel(_nrt=True)
 def _allocate_priority(pa, sa, b, nu, surf_pos_rad, off, u_out, ch_out):
     """:func:`allocate` when the re-ganged inversion does not apply: :func:`priority_wls` with the
     failed surfaces as offsets (allocates its temporaries)."""

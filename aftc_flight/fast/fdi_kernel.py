@@ -35,8 +35,9 @@ from __future__ import annotations
 
 import math
 
-import numba
 import numpy as np
+
+from ..jit import kernel
 
 NNAS_P_STRIDE = 3
 NNAS_S_STRIDE = 19
@@ -61,7 +62,7 @@ def pack_nnas(bank) -> tuple[np.ndarray, np.ndarray]:
     return p, s
 
 
-@numba.njit(cache=True)
+@kernel
 def nnas_channel_update(s, o, r, eta, r_floor):
     r"""One m = n = 1 NNAS sample on the state ``s[o:o+18]``; returns ``M(k+1)`` or NaN (rejected).
 
@@ -135,7 +136,7 @@ def nnas_channel_update(s, o, r, eta, r_floor):
     return Mn
 
 
-@numba.njit(cache=True)
+@kernel
 def nnas_bank_step(P, S, r, est_out):
     """:meth:`NNASBank.step_estimates` for m = n = 1 channels: writes ``M(k+1)`` per channel to ``est_out``.
 
@@ -174,7 +175,7 @@ def pack_detector(det) -> tuple[np.ndarray, np.ndarray]:
     return p, s
 
 
-@numba.njit(cache=True)
+@kernel
 def detector_step(P, S, t_s, x, alarms_out):
     """:meth:`aftc_flight.core.Detector.step`: threshold with persistence and hysteresis.
 
@@ -227,7 +228,7 @@ def pack_analyzer(an) -> tuple[np.ndarray, np.ndarray]:
     return p, s
 
 
-@numba.njit(cache=True)
+@kernel
 def analyzer_step(P, S, t_s, alarms, rho, newly_out):
     """:meth:`~aftc_flight.core.analyzer.FaultAnalyzer.step`, seed Algorithm 1 (sec. 5.4.3), generalised.
 
@@ -284,7 +285,7 @@ def pack_sync(sync, n: int) -> tuple[np.ndarray, np.ndarray]:
     return p, s
 
 
-@numba.njit(cache=True)
+@kernel
 def sync_reset(P, S, x0):
     """:meth:`SyncFilter.reset`: the low-pass at rest at ``x0`` (DF-II-T steady state, unit DC gain) and
     the one-frame delay holding ``x0``."""
@@ -300,7 +301,7 @@ def sync_reset(P, S, x0):
     S[3 * n] = 1.0
 
 
-@numba.njit(cache=True)
+@kernel
 def sync_step(P, S, x, out):
     r""":meth:`SyncFilter.step` (synchronized filtering, Sieberling et al. 2010): the second-order
     low-pass :math:`\omega_n^2/(s^2 + 2\zeta\omega_n s + \omega_n^2)` (Tustin, DF-II-T) and one frame of

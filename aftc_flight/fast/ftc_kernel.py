@@ -51,7 +51,7 @@ Parameter array ``Pf`` (:data:`N_PF`, read only)
 ``PF_SYNC``        105     sync filter coefficients (6)
 ``PF_SACT_LEN``    111     length of one actuator-model state
 ``PF_COMP_AFTER``  112     1.0: ``FDISettings.compensate_after_declaration`` (step 8 of the reference)
-``PF_SOURCE_ID``   113     :data:`SOURCE_ID` at packing (stale-cache guard, see below)
+``PF_UNUSED``      113     not used (kept so the layout does not move)
 ``PF_U_HOLD``      114     command of a declared surface: its trim (6, step 9 of the reference)
 ``PF_READMIT_N``   120     frames in band that re-admit a declared surface (0: never, last command frozen)
 ``PF_READMIT_RAD`` 121     band of the filtered position residual for re-admission (rad)
@@ -127,8 +127,7 @@ Flags ``flags`` (:data:`N_FLAGS`, written every step; 0/1 flags and the values t
                            2 surface ``F_AN_SURF`` declared, 3 surface already declared (3)
 ``F_AN_SURF``      45      surface index of that declaration (3)
 ``F_ERROR``        48      0, or 1 NNAS non-finite (raise mode), 2/4/5 non-finite input of the M /
-                           surface / gain detector, 3 non-finite ganged demand (``compensate_deflection``),
-                           6 stale compiled code (``Pf[PF_SOURCE_ID]`` ≠ the compiled :data:`SOURCE_ID`)
+                           surface / gain detector, 3 non-finite ganged demand (``compensate_deflection``)
 ``F_ERROR_CH``     49      channel of that error
 ``F_ERROR_VAL``    50      the offending value (NNAS: the residual)
 ``F_SURF_READMIT`` 51      surface j re-admitted: its re-admission count, else 0 (6)
@@ -136,31 +135,20 @@ Flags ``flags`` (:data:`N_FLAGS`, written every step; 0/1 flags and the values t
 ``F_DLY_OFF``      63      surface j's command-path delay cleared: 1, else 0 (6)
 =================  ======  ===================================================================
 
-Stale-cache guard
------------------
-numba's on-disk cache (``cache=True``) is invalidated by a change of the file that defines the
-cached function only, not of the modules whose functions it inlines: after an edit of this file a
-cached :func:`aftc_flight.fast.loop_kernel.step_ftc` (or, after an edit of :mod:`.ndi_kernel`,
-:mod:`.fdi_kernel`, ..., a cached :func:`active_ftc_step`) keeps running the old code on the new
-array layout, i.e. wrong numbers without any error. :data:`SOURCE_ID` (CRC-32 of the kernel's
-source files) is a global constant frozen into the compiled code and also packed into
-``Pf[PF_SOURCE_ID]``; compiled code older than the sources finds a different value and stops with
-``F_ERROR`` = 6, which :meth:`CompiledActiveFTC.raise_for_flags` turns into a one-line error naming
-the cache to delete. At import, this module drops its own cache files when the sources changed
-since they were written (stamp ``__pycache__/ftc_kernel.source_id``), so only caches of other
-modules that inline this kernel can trigger the error.
+Cache
+-----
+The kernels are declared with :func:`aftc_flight.jit.kernel`, whose numba cache is fresh against
+every module a kernel inlines (a stale cache cannot serve old code after an edit).
 """
 
 from __future__ import annotations
 
 import math
-import zlib
-from pathlib import Path
 
-import numba
 import numpy as np
 
 from ..controllers.interface import ControlOutput, FlightCommand, Measured
+from ..jit import kernel
 from ..runtime import Event
 from . import fdi_kernel as fk
 from . import ndi_kernel as nk
@@ -168,44 +156,6 @@ from .layout import (M_AGE, M_PDOT, M_SURF, N_CMD, N_MEAS, N_OUT, N_SURF, O_ALAR
                      O_RESIDUAL, O_SURF, O_THROTTLE, O_WCMD)
 
 RAD2DEG = 180.0 / math.pi
-
-#: source files compiled into :func:`active_ftc_step` (this module and every kernel module it calls)
-SOURCE_FILES = ("ftc_kernel.py", "fdi_kernel.py", "ndi_kernel.py", "alloc_kernel.py", "onboard_kernel.py",
-                "layout.py")
-
-
-def _source_id() -> float:
-    """CRC-32 of :data:`SOURCE_FILES` (an exact float)."""
-    here = Path(__file__).resolve().parent
-    crc = 0
-    for name in SOURCE_FILES:
-        crc = zlib.crc32((here / name).read_bytes(), crc)
-    return float(crc)
-
-
-SOURCE_ID = _source_id()
-
-
-def _drop_own_stale_cache() -> None:
-    """Delete this module's numba cache files when :data:`SOURCE_ID` differs from the stamp written with
-    them (a dependency changed); best effort: an unwritable cache leaves the guard to report it."""
-    cache = Path(__file__).resolve().parent / "__pycache__"
-    stamp = cache / "ftc_kernel.source_id"
-    try:
-        if stamp.read_text() == repr(SOURCE_ID):
-            return
-    except OSError:
-        pass
-    try:
-        for f in list(cache.glob("ftc_kernel.*.nbi")) + list(cache.glob("ftc_kernel.*.nbc")):
-            f.unlink(missing_ok=True)
-        cache.mkdir(exist_ok=True)
-        stamp.write_text(repr(SOURCE_ID))
-    except OSError:
-        pass
-
-
-_drop_own_stale_cache()
 
 PF_DT, PF_A_DET, PF_LEAD_ON, PF_A_LEAD, PF_LEAD, PF_ISO_ONLY, PF_SURF_MON = 0, 1, 2, 3, 4, 5, 6
 PF_GAIN_ON, PF_GAIN_W, PF_XMIN2, PF_MISMATCH, PF_FAIL_FRAMES, PF_REALLOC, PF_HAS_SYNC = 7, 8, 9, 10, 11, 12, 13
@@ -220,7 +170,7 @@ PF_AN = 101
 PF_SYNC = 105
 PF_SACT_LEN = 111
 PF_COMP_AFTER = 112
-PF_SOURCE_ID = 113
+PF_UNUSED = 113
 PF_U_HOLD = 114
 PF_READMIT_N = 120
 PF_READMIT_RAD = 121
@@ -333,7 +283,7 @@ N_FLAGS = 69
 DL_I, DL_PRIMED, DL_PPREV, DL_HAT, DL_CNT, DL_RING = 0, 1, 2, 8, 14, 20
 
 AN_NONE, AN_NO_REALLOC, AN_DECLARED, AN_ALREADY = 0, 1, 2, 3
-ERR_NNAS, ERR_DETECTOR, ERR_COMPENSATE, ERR_SURF_DETECTOR, ERR_GAIN_DETECTOR, ERR_STALE = 1, 2, 3, 4, 5, 6
+ERR_NNAS, ERR_DETECTOR, ERR_COMPENSATE, ERR_SURF_DETECTOR, ERR_GAIN_DETECTOR = 1, 2, 3, 4, 5
 
 
 # ------------------------------------------------------------------ packing (Python side)
@@ -394,7 +344,6 @@ def pack_active_ftc(ctrl) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarra
     pf[PF_SYNC:PF_SYNC + 6] = p_sy
     pf[PF_SACT_LEN] = lact
     pf[PF_COMP_AFTER] = 1.0 if fdi.compensate_after_declaration else 0.0
-    pf[PF_SOURCE_ID] = SOURCE_ID
     pf[PF_U_HOLD:PF_U_HOLD + 6] = ctrl._u_hold
     pf[PF_READMIT_N] = ctrl._readmit_frames
     pf[PF_READMIT_RAD] = fdi.readmit_rad
@@ -458,7 +407,7 @@ def pack_active_ftc(ctrl) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarra
 
 
 # ------------------------------------------------------------------ the step
-@numba.njit(cache=True)
+@kernel
 def _surface_monitor(pf, sf, t_s, meas, alarms, flags):
     r"""Step 6 of the reference (``ActiveFTCController._surface_monitor``): per-surface position
     residuals :math:`e_j = \delta_{j,meas} - \mathrm{act}(u_j)` and :math:`e^{nom}_j` through the
@@ -500,7 +449,7 @@ def _surface_monitor(pf, sf, t_s, meas, alarms, flags):
     return 0
 
 
-@numba.njit(cache=True)
+@kernel
 def _readmission(pf, sn, sf, flags):
     """Step 9 of the reference (``ActiveFTCController._surface_monitor`` / ``_readmit_surface``): a
     declared surface whose filtered position residual stayed under ``Pf[PF_READMIT_RAD]`` for
@@ -530,7 +479,7 @@ def _readmission(pf, sn, sf, flags):
                 flags[F_ANY] += 1.0
 
 
-@numba.njit(cache=True)
+@kernel
 def _declare_surface(pn, pf, sn, sf, j, i, meas, flags):
     """``ActiveFTCController._declare_surface``: surface j failed, channel i declared (its compensation
     off unless ``Pf[PF_COMP_AFTER]``, step 8 of the reference), the allocator holds j at its measured
@@ -548,7 +497,7 @@ def _declare_surface(pn, pf, sn, sf, j, i, meas, flags):
     flags[F_ANY] += 1.0
 
 
-@numba.njit(cache=True)
+@kernel
 def _gain_monitor(pf, sf, t_s, est, alarms, flags):
     r"""Step 7 (``ActiveFTCController._gain_monitor``): exponentially weighted least squares of the NNAS
     estimate on the channel deflection :math:`x = T^{+} u_m`,
@@ -589,7 +538,7 @@ def _gain_monitor(pf, sf, t_s, est, alarms, flags):
     return 0
 
 
-@numba.njit(cache=True)
+@kernel
 def _analyze(pn, sn, pf, sf, t_s, alarms, meas, flags):
     """``ActiveFTCController._analyze``: Algorithm 1 on the filtered ρ (non-finite → 0), then the
     reconfiguration of each newly declared channel: the surface of the channel that departs most from
@@ -630,7 +579,7 @@ def _analyze(pn, sn, pf, sf, t_s, alarms, meas, flags):
             _declare_surface(pn, pf, sn, sf, j, i, meas, flags)
 
 
-@numba.njit(cache=True, _nrt=False)
+@kernel(_nrt=False)
 def _delay_identify(pf, sf, meas, flags):
     """Step 11 of the reference (``ActiveFTCController._delay_identify``): the command-path delay per
     surface from the position feedback; overwrites ``sf[SF_U_MODEL]``/``sf[SF_U_NOM_MODEL]`` with the
@@ -725,7 +674,7 @@ def _delay_identify(pf, sf, meas, flags):
             sf[SF_U_NOM_MODEL + j] = sf[hn + rr * N_SURF + j]
 
 
-@numba.njit(cache=True)
+@kernel
 def active_ftc_step(pn, sn, pf, sf, meas, cmd, out, flags):
     r"""One step of the active FTC (``ActiveFTCController.step``, module docstring of
     :mod:`aftc_flight.controllers.active_ftc`), seed eqs. (4.20) (residual), (3.3)–(3.26) (NNAS),
@@ -738,9 +687,6 @@ def active_ftc_step(pn, sn, pf, sf, meas, cmd, out, flags):
     """
     for k in range(N_FLAGS):
         flags[k] = 0.0
-    if pf[PF_SOURCE_ID] != SOURCE_ID:  # compiled from older sources than the packing (stale cache)
-        flags[F_ERROR] = ERR_STALE
-        return
     t_s = meas[0]
     if pf[PF_DLY_ROWS] > 0.0:
         _delay_identify(pf, sf, meas, flags)
@@ -1056,10 +1002,6 @@ class CompiledActiveFTC:
         if code == 0:
             return
         i = int(flags[F_ERROR_CH])
-        if code == ERR_STALE:
-            raise RuntimeError("compiled active-FTC kernel is older than aftc_flight/fast sources (stale numba "
-                               "cache of a module that inlines it): delete aftc_flight/fast/__pycache__/*.nbi "
-                               "and *.nbc (or NUMBA_CACHE_DIR) and rerun")
         if code == ERR_NNAS:
             raise ValueError(f"NNASBank.step_estimates: non-finite residual or state on channel {i} "
                              f"(residual {float(flags[F_ERROR_VAL])!r})")

@@ -32,9 +32,9 @@ Arrays: ``Pn, Sn`` = :func:`.ndi_kernel.pack_ndi` of the controller (INDI is an 
 
 from __future__ import annotations
 
-import numba
 import numpy as np
 
+from ..jit import kernel
 from . import fdi_kernel as fk
 from . import ndi_kernel as nk
 from .alloc_kernel import PA_CHLIM, redistributed_pinv
@@ -89,7 +89,7 @@ def pack_indi(ctrl) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     return pn, sn, pi, si
 
 
-@numba.njit(cache=True, _nrt=False)
+@kernel(_nrt=False)
 def _unsaturated_step(g, gi, nu, lim, v_pref, v_out):
     """``indi._unsaturated_step`` with :math:`g_{in}^{-1}` given: True and ``v_out`` set when the first
     pass of the redistributed pseudo-inverse stays within the channel limits and g_in is well
@@ -127,7 +127,7 @@ def _unsaturated_step(g, gi, nu, lim, v_pref, v_out):
     return True
 
 
-@numba.njit(cache=True)
+@kernel
 def indi_step(pn, sn, pi, si, meas, cmd, out):
     r"""One step of ``INDIController.step`` (module docstring). Writes ``out[O_SURF:O_SURF+6]``,
     ``out[O_THROTTLE]``, ``out[O_WCMD:O_WCMD+3]``; advances the NDI state (outer and airspeed
@@ -175,7 +175,7 @@ def indi_step(pn, sn, pi, si, meas, cmd, out):
         out[O_WCMD + i] = wc[i]
 
 
-@numba.njit(cache=True)
+@kernel
 def _redistribute(g, nu, lim, v0, w, v_out):
     """``redistributed_pinv(g_in, nu, -lim, lim, ones(3), u_pref=v0)`` (a channel saturates, or g_in is
     singular or ill-conditioned)."""

@@ -27,9 +27,9 @@ from __future__ import annotations
 
 import math
 
-import numba
 import numpy as np
 
+from ..jit import kernel
 from . import layout as L
 from .sensor_kernel import SFI_COLS
 from .sensor_kernel import (T_AGL, T_ALPHA, T_BETA, T_D, T_E, T_GAMMA, T_LAT, T_LON, T_MU, T_N, T_P,
@@ -103,14 +103,14 @@ STOP_LOSS = 128
 STOP_ANY = 16 | 32 | 64 | 128
 
 
-@numba.njit(cache=True)
+@kernel
 def clip_f(y, lo, hi):
     """``clip_float`` of :mod:`aftc_flight.controllers.filters` (numpy's NaN propagation)."""
     m = y if y >= lo else (lo if y < lo else math.nan)
     return m if m <= hi else (hi if m > hi else math.nan)
 
 
-@numba.njit(cache=True)
+@kernel
 def status_check(tr, ok):
     """The runner's checks after ``io.run()`` (and the plant's, :meth:`JSBSimPlant.step`): returns 0 or
     one ``STOP_*`` code. Plant: not ``ok`` or a non-finite snapshot → diverged, h_agl ≤ 0 → crashed;
@@ -132,7 +132,7 @@ def status_check(tr, ok):
     return 0
 
 
-@numba.njit(cache=True)
+@kernel
 def pre_step(fresh, ok, raw, pc, tr, sp, ss, z, meas, k, sfi, fdat, serr, slink):
     """Truth (when ``fresh``: from ``raw`` after a JSBSim frame, with the status checks) and the
     measurement. Returns 0 or a ``STOP_*`` code (then nothing is measured)."""
@@ -145,7 +145,7 @@ def pre_step(fresh, ok, raw, pc, tr, sp, ss, z, meas, k, sfi, fdat, serr, slink)
     return 0
 
 
-@numba.njit(cache=True)
+@kernel
 def _any_linked(index):
     for i in range(index.shape[0]):
         if index[i] >= 0.0:
@@ -153,7 +153,7 @@ def _any_linked(index):
     return False
 
 
-@numba.njit(cache=True)
+@kernel
 def actuator_step(ip, ist, u, y_out, y):
     r"""One frame of :class:`~aftc_flight.controllers.filters.ActuatorModel`, eq. (4.30):
     lag :math:`1/(1+\tau s)` (Tustin) → rate limit → delay of ``frames`` → clip (``y``: scratch (6))."""
@@ -185,7 +185,7 @@ def actuator_step(ip, ist, u, y_out, y):
             y_out[i] = clip_f(y[i], ip[IP_LO + i], ip[IP_HI + i])
 
 
-@numba.njit(cache=True)
+@kernel
 def inject_step(k, t_s, tr, u, ip, ist, fi, fv, evb, wr, scr, fdat, clink):
     """:meth:`FaultInjector.apply` for the scenario's actuator faults: which properties change (flags in
     ``wr``), onset/end events (``evb``), the healthy actuator model. Returns the ``CODE_*`` bits."""
@@ -297,7 +297,7 @@ def inject_step(k, t_s, tr, u, ip, ist, fi, fv, evb, wr, scr, fdat, clink):
     return code
 
 
-@numba.njit(cache=True)
+@kernel
 def post_step(k, t_s, kind, tr, meas, plan, out, ip, ist, fi, fv, evb, wr, rec, scr, serr, fdat, clink):
     """After the controller: output check, faults, JSBSim commands (``wr``) and the record row ``k``.
 
@@ -442,26 +442,26 @@ def workspace_part(w: np.ndarray, name: str) -> np.ndarray:
     return w[o:o + n]
 
 
-@numba.njit(cache=True)
+@kernel
 def part(w, h):
     """View of part ``h`` (``H_*``) of the workspace."""
     o = int(w[2 * h])
     return w[o:o + int(w[2 * h + 1])]
 
 
-@numba.njit(cache=True)
+@kernel
 def _fi(w):
     f = part(w, H_FI)
     return f.reshape((f.shape[0] // FI_COLS, FI_COLS))
 
 
-@numba.njit(cache=True)
+@kernel
 def _sfi(w):
     f = part(w, H_SFI)
     return f.reshape((f.shape[0] // SFI_COLS, SFI_COLS))
 
 
-@numba.njit(cache=True)
+@kernel
 def part2(w, h, ncols):
     """Row-major 2-D view (rows × ``ncols``) of part ``h``."""
     f = part(w, h)
@@ -470,21 +470,21 @@ def part2(w, h, ncols):
     return f.reshape((f.shape[0] // ncols, ncols))
 
 
-@numba.njit(cache=True)
+@kernel
 def _noise_row(w, k):
     nd = int(part(w, H_DIMS)[D_NOISE])
     f = part(w, H_NOISE)
     return f[k * nd:(k + 1) * nd]
 
 
-@numba.njit(cache=True)
+@kernel
 def _load_cmd(k, plan, cmd):
     pk = plan[min(k, plan.shape[0] - 1)]
     for i in range(L.N_CMD):
         cmd[i] = pk[i]
 
 
-@numba.njit(cache=True)
+@kernel
 def _pre(k, ok, w):
     fdat = part2(w, H_FDAT, int(part(w, H_DIMS)[D_FDAT]))
     code = pre_step(k > 0, ok, part(w, H_RAW), part(w, H_PC), part(w, H_TR), part(w, H_SP), part(w, H_SS),
@@ -494,7 +494,7 @@ def _pre(k, ok, w):
     return code
 
 
-@numba.njit(cache=True)
+@kernel
 def _post(k, kind, w):
     fdat = part2(w, H_FDAT, int(part(w, H_DIMS)[D_FDAT]))
     plan = part2(w, H_PLAN, PLAN_COLS)
@@ -505,20 +505,20 @@ def _post(k, kind, w):
                      rec, part(w, H_SCR), part(w, H_SERR), fdat, part(w, H_CLINK))
 
 
-@numba.njit(cache=True)
+@kernel
 def step_python_pre(k, ok, w):
     """First half of a step whose controller runs in Python: truth (from the raw reads after a frame,
     ``k > 0``), status checks, measurement, command. Returns 0 or a ``STOP_*`` code."""
     return _pre(k, ok, w)
 
 
-@numba.njit(cache=True)
+@kernel
 def step_python_post(k, w):
     """Second half of that step (the caller wrote ``out`` and writes the diagnostics into ``rec``)."""
     return _post(k, 0, w)
 
 
-@numba.njit(cache=True)
+@kernel
 def step_ndi(k, ok, w):
     """One whole frame with the NDI kernel (:func:`~aftc_flight.fast.ndi_kernel.ndi_step`, seed
     eqs. (4.23)–(4.27)) between :func:`pre_step` and :func:`post_step`. Returns the codes."""
@@ -534,7 +534,7 @@ from .indi_kernel import indi_step  # noqa: E402
 from .adaptive_kernel import adaptive_step  # noqa: E402
 
 
-@numba.njit(cache=True)
+@kernel
 def step_adaptive(k, ok, w):
     """One whole frame with the adaptive-FTC kernel (:func:`~aftc_flight.fast.adaptive_kernel.adaptive_step`:
     NDI with the RBF compensator of ref. [178]); workspace parts ``c0..c3`` = ``Pn, Sn, Pa, Sa``.
@@ -547,7 +547,7 @@ def step_adaptive(k, ok, w):
     return _post(k, 1, w)
 
 
-@numba.njit(cache=True)
+@kernel
 def step_indi(k, ok, w):
     """One whole frame with the INDI kernel (:func:`~aftc_flight.fast.indi_kernel.indi_step`: NDI outer
     loop (4.26)–(4.27), incremental inner loop, ganged allocation); workspace parts ``c0..c3`` =
@@ -560,7 +560,7 @@ def step_indi(k, ok, w):
     return _post(k, 1, w)
 
 
-@numba.njit(cache=True)
+@kernel
 def step_ftc(k, ok, w):
     """One whole frame with the active-FTC kernel (:func:`~aftc_flight.fast.ftc_kernel.active_ftc_step`:
     NDI (4.23)–(4.27), residual (4.20), NNAS (3.3)–(3.26), detection, Algorithm 1, compensation

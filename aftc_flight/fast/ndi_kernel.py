@@ -66,11 +66,11 @@ from __future__ import annotations
 
 import math
 
-import numba
 import numpy as np
 
 from ..controllers.defaults import DEFAULT_GAINS, FlightGains
 from ..controllers.interface import ControlOutput, FlightCommand, Measured
+from ..jit import kernel
 from . import layout as L
 from .alloc_kernel import (N_PALLOC, N_SALLOC, alloc_reset, allocate, clip_float, declare_failed, readmit,
                            ganged_gin, ganged_virtual, inv3, mul3, pack_alloc, priority_wls,
@@ -232,19 +232,19 @@ def pack_command(cmd: FlightCommand, out: np.ndarray | None = None) -> np.ndarra
 
 
 # ------------------------------------------------------------------ control laws
-@numba.njit(cache=True, _nrt=False)
+@kernel(_nrt=False)
 def _pymin(a, b):
     """Python's builtin ``min(a, b)`` (``a`` unless ``b < a``; NaN handling included)."""
     return b if b < a else a
 
 
-@numba.njit(cache=True, _nrt=False)
+@kernel(_nrt=False)
 def _pymax(a, b):
     """Python's builtin ``max(a, b)``."""
     return b if b > a else a
 
 
-@numba.njit(cache=True, _nrt=False)
+@kernel(_nrt=False)
 def _g_out_inv3(alpha_rad, beta_rad, v0, v1, v2):
     """:func:`apply_g_out_inverse` on scalars, returning a tuple."""
     sa = math.sin(alpha_rad)
@@ -254,7 +254,7 @@ def _g_out_inv3(alpha_rad, beta_rad, v0, v1, v2):
     return sa * v0 + ca * cb * v2, v1 + sb * v2, -ca * v0 + sa * cb * v2
 
 
-@numba.njit(cache=True, _nrt=False)
+@kernel(_nrt=False)
 def apply_g_out_inverse(alpha_rad, beta_rad, v, out):
     r""":math:`g_{out}^{-1} v` (``laws.apply_g_out_inverse``), the closed-form inverse of (4.25)'s g_out.
 
@@ -267,7 +267,7 @@ def apply_g_out_inverse(alpha_rad, beta_rad, v, out):
     out[2] = x2
 
 
-@numba.njit(cache=True, _nrt=False)
+@kernel(_nrt=False)
 def rate_command(p, s, meas, cmd, wc_out):
     r"""Outer loop, seed eqs. (4.26)–(4.27) (``NDIController.rate_command``); updates ``s[S_XI:]``.
 
@@ -303,7 +303,7 @@ def rate_command(p, s, meas, cmd, wc_out):
     wc_out[2] = clip_float(w2, -p[P_WMAX + 2], p[P_WMAX + 2])
 
 
-@numba.njit(cache=True, _nrt=False)
+@kernel(_nrt=False)
 def accel_demand(p, meas, wc, cmd, use_cmd, wd_out):
     r"""Inner-loop desired angular acceleration, seed eq. (4.24), plus the command feed-forward
     (``NDIController.accel_demand``; ``use_cmd`` False = its ``cmd=None``).
@@ -320,14 +320,14 @@ def accel_demand(p, meas, wc, cmd, use_cmd, wd_out):
         wd_out[2] = wd_out[2] + ff2
 
 
-@numba.njit(cache=True, _nrt=False)
+@kernel(_nrt=False)
 def inner_virtual(wd, f_in, nu_out):
     r"""Inner-loop NDI virtual control :math:`\nu = \dot\omega_d - f` of seed eq. (4.23) (``laws.inner_ndi_virtual``)."""
     for i in range(3):
         nu_out[i] = wd[i] - f_in[i]
 
 
-@numba.njit(cache=True, _nrt=False)
+@kernel(_nrt=False)
 def throttle(p, s, meas, cmd):
     r"""Airspeed hold by throttle (``NDIController.throttle`` / ``laws.airspeed_throttle``); updates
     ``s[S_VT_INTEG]``.
@@ -343,7 +343,7 @@ def throttle(p, s, meas, cmd):
     return _pymin(1.0, _pymax(0.0, thr))
 
 
-@numba.njit(cache=True, _nrt=False)
+@kernel(_nrt=False)
 def ndi_reset(p, s, trim_throttle):
     """``NDIController.reset``: integrators 0, allocator reset, throttle trim set."""
     s[S_VT_INTEG] = 0.0
@@ -353,7 +353,7 @@ def ndi_reset(p, s, trim_throttle):
     alloc_reset(s[S_ALLOC:S_ALLOC_END])
 
 
-@numba.njit(cache=True, _nrt=False)
+@kernel(_nrt=False)
 def ndi_step(p, s, meas, cmd, out):
     r"""One step of the two-loop NDI, seed eqs. (4.23)–(4.27) (``NDIController.step``).
 
@@ -387,7 +387,7 @@ def ndi_step(p, s, meas, cmd, out):
 
 
 # ------------------------------------------------------------------ actuator model (4.30)
-@numba.njit(cache=True, _nrt=False)
+@kernel(_nrt=False)
 def actuator_step(pa, sa, u_cmd, out):
     r"""Onboard actuator model, seed eq. (4.30): :math:`e^{-T_d s}/(1+\tau s)`, rate-limited, clipped
     (``filters.ActuatorModel.step``: lag → rate limit → delay → clip). Advances ``sa``; writes the

@@ -36,9 +36,9 @@ from __future__ import annotations
 
 import math
 
-import numba
 import numpy as np
 
+from ..jit import kernel
 from .layout import (M_ALPHA, M_BETA, M_P, M_PHI, M_Q, M_QBAR, M_R, M_SURF, M_THETA, M_THROTTLE,
                      M_VT, N_SURF)
 
@@ -110,7 +110,7 @@ def pack_onboard(model) -> np.ndarray:
     return p
 
 
-@numba.njit(cache=True, _nrt=False)
+@kernel(_nrt=False)
 def onboard_f_in3(pm, meas):
     """f of :func:`onboard_inner` alone, as a tuple ``(f_p, f_q, f_r)`` (rad/s², no allocation)."""
     vt = meas[M_VT]
@@ -144,7 +144,7 @@ def onboard_f_in3(pm, meas):
             pm[a + 6] * g0 + pm[a + 7] * g1 + pm[a + 8] * g2)
 
 
-@numba.njit(cache=True, _nrt=False)
+@kernel(_nrt=False)
 def onboard_inner(pm, meas, f_in_out, b_out):
     r"""Inner-loop model f(x), B(x) of seed eqs. (4.18)–(4.19), (4.22) at the measured state.
 
@@ -174,7 +174,7 @@ def onboard_inner(pm, meas, f_in_out, b_out):
             b_out[i, s] = qbar * pm[PM_GPA + N_SURF * i + s]
 
 
-@numba.njit(cache=True, _nrt=False)
+@kernel(_nrt=False)
 def gamma_mu(alpha_rad, beta_rad, phi_rad, theta_rad):
     r"""Flight-path angle γ and wind-axis bank μ (as :func:`aftc_flight.airframe.kinematics.gamma_mu`).
 
@@ -196,7 +196,7 @@ def gamma_mu(alpha_rad, beta_rad, phi_rad, theta_rad):
     return -math.asin(max(-1.0, min(1.0, c02))), math.atan2(c12, c22)
 
 
-@numba.njit(cache=True, _nrt=False)
+@kernel(_nrt=False)
 def onboard_outer_f3(pm, meas):
     r"""Outer-loop terms [f_β, f_α, f_μ] of seed eqs. (4.4)–(4.6), (4.25) at the measured state.
 
@@ -250,7 +250,7 @@ def onboard_outer_f3(pm, meas):
             -math.tan(beta) * az / vt + math.tan(gamma) * (math.cos(mu) * ay - math.sin(mu) * az) / vt)
 
 
-@numba.njit(cache=True, _nrt=False)
+@kernel(_nrt=False)
 def onboard_outer_f(pm, meas, f_out_out):
     """[f_β, f_α, f_μ] of :func:`onboard_outer_f3` (seed eqs. (4.4)–(4.6)) written into ``f_out_out`` (3,)."""
     f0, f1, f2 = onboard_outer_f3(pm, meas)

@@ -23,6 +23,8 @@ from llvmlite import ir
 from numba.core import types
 from numba.extending import intrinsic
 
+from ..jit import kernel
+
 FORM_FMA, FORM_PLAIN = 1, 2
 
 
@@ -39,7 +41,7 @@ def _fma(typingctx, a, b, c):
     return sig, codegen
 
 
-@numba.njit(cache=True)
+@kernel
 def matvec2(form, a00, a01, a10, a11, z0, z1):
     """``A @ z`` for 2×2 ``A`` in one of the two BLAS rounding forms."""
     if form == FORM_FMA:
@@ -47,7 +49,7 @@ def matvec2(form, a00, a01, a10, a11, z0, z1):
     return a00 * z0 + a01 * z1, a10 * z0 + a11 * z1
 
 
-@numba.njit(cache=True)
+@kernel
 def prefilter_k(form, x, ad, bd, xc_out, xd_out):
     r"""``guidance.prefilter``: :math:`z_{k+1} = A_d z_k + b_d x_k`, :math:`z_0 = [x_0, 0]`, output
     :math:`z_k` (shaped command and its derivative; seed (4.24)'s feed-forward inputs)."""
@@ -63,7 +65,7 @@ def prefilter_k(form, x, ad, bd, xc_out, xd_out):
         z1 = t1 + b1 * x[k]
 
 
-@numba.njit(cache=True)
+@kernel
 def _probe_products(form, ad, zs, out):
     for i in range(zs.shape[0]):
         t0, t1 = matvec2(form, ad[0, 0], ad[0, 1], ad[1, 0], ad[1, 1], zs[i, 0], zs[i, 1])

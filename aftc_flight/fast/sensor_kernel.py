@@ -27,9 +27,9 @@ from __future__ import annotations
 
 import math
 
-import numba
 import numpy as np
 
+from ..jit import kernel
 from . import layout as L
 
 FT = 0.3048
@@ -162,7 +162,7 @@ def truth_from_python(t, plant_truth) -> np.ndarray:
     return tr
 
 
-@numba.njit(cache=True)
+@kernel
 def wind_angles_k(alpha, beta, phi, theta, psi):
     """(χ, γ, μ) exactly as :func:`aftc_flight.airframe.kinematics.wind_angles` (same operations)."""
     ca, sa = math.cos(alpha), math.sin(alpha)
@@ -185,7 +185,7 @@ def wind_angles_k(alpha, beta, phi, theta, psi):
     return chi, gamma, mu
 
 
-@numba.njit(cache=True)
+@kernel
 def truth_from_raw(raw, pc, tr):
     """Raw JSBSim reads → SI truth ``tr`` (JSBSimPlant.truth + JSBSimIO.truth, same arithmetic)."""
     alpha = raw[R_ALPHA]
@@ -240,7 +240,7 @@ def truth_from_raw(raw, pc, tr):
     tr[T_AGL] = raw[R_HAGL] * FT
 
 
-@numba.njit(cache=True)
+@kernel
 def plant_finite(tr):
     """``JSBSimPlant.Truth.finite()`` on the ``tr`` array."""
     return (math.isfinite(tr[T_ALPHA]) and math.isfinite(tr[T_BETA]) and math.isfinite(tr[T_PHI])
@@ -308,7 +308,7 @@ def pack_links(bank, row0: int, with_active: bool, n_columns: int) -> tuple[np.n
     return index, rows
 
 
-@numba.njit(cache=True)
+@kernel
 def _apply_sensor_faults(k, sfi, sfd, meas, serr, c_lo, c_hi, slink):
     """``SensorFault.apply`` / ``apply_sensor_mode`` (core.modes) for the faults on channels
     ``c_lo <= channel < c_hi``, in list order, then the measurement links of those channels
@@ -356,7 +356,7 @@ def _apply_sensor_faults(k, sfi, sfd, meas, serr, c_lo, c_hi, slink):
         serr[c] = meas[SF_MEAS_INDEX[c]] - clean[c]
 
 
-@numba.njit(cache=True)
+@kernel
 def _scalar(sp, z, i, truth_value):
     b = sp[SP_SCALAR + 3 * i]
     s = sp[SP_SCALAR + 3 * i + 1]
@@ -364,7 +364,7 @@ def _scalar(sp, z, i, truth_value):
     return truth_value + (b + ((0.0 + s * z[col]) if s > 0 else 0.0))
 
 
-@numba.njit(cache=True)
+@kernel
 def measure(tr, sp, ss, z, meas, k, sfi, sfd, serr, slink, has_links):
     r"""One measurement (``SensorModel.measure``), written into ``meas``; sensor faults (``sfi``/``sfd``,
     see :func:`pack_sensor_faults`) at step ``k``, what they added in ``serr`` (FAULT_CHANNELS order).

@@ -497,22 +497,6 @@ def test_no_surface_departs_keeps_the_seed_switch_off(recorded):
 
 
 @pytest.mark.jsbsim
-def test_stale_compiled_kernel_is_refused(recorded):
-    """Stale-cache guard: arrays packed for other sources than the compiled code's (numba's cache does
-    not see edits of inlined modules) stop the kernel with one clear error instead of wrong numbers."""
-    from aftc_flight.fast import ftc_kernel as F
-
-    make_fresh, steps, _ = recorded["paper_aileron"]
-    m, cmd, ref_out, _ = steps[0]
-    c = F.CompiledActiveFTC.from_controller(make_fresh())
-    assert c.Pf[F.PF_SOURCE_ID] == F.SOURCE_ID == F._source_id()
-    c.Pf[F.PF_SOURCE_ID] = F.SOURCE_ID + 1.0
-    with pytest.raises(RuntimeError, match="stale numba cache") as err:
-        c.step(m, cmd)
-    assert "\n" not in str(err.value) and c.flags[F.F_ERROR] == F.ERR_STALE
-    c.Pf[F.PF_SOURCE_ID] = F.SOURCE_ID  # the same step with matching sources is the reference's
-    np.testing.assert_array_equal(c.step(m, cmd).surf_cmd_rad, ref_out.surf_cmd_rad)
-
 
 @pytest.mark.jsbsim
 @pytest.mark.parametrize("keep", [True, False])
