@@ -4,7 +4,9 @@
 ``aftc-flight compare SCENARIO [--controllers a,b,...] [--out DIR] [--seed N] [--duration S] [--no-plots] [--quiet]``
 ``aftc-flight campaign SCENARIO... [--seeds N | --seed-list 1,2,3] [--controllers a,b] [--workers W] [--out DIR]
 [--duration S] [--keep-timeseries] [--quiet]``   (Monte-Carlo, Dask; see :mod:`aftc_flight.campaign`)
-``aftc-flight validate SCENARIO|DIR...``   ``aftc-flight schema [--out FILE]``   ``aftc-flight list [WHAT] [--json]``
+``aftc-flight validate SCENARIO|FAMILY|DIR...``   ``aftc-flight schema [--family] [--out FILE]``   ``aftc-flight list [WHAT] [--json]``
+``aftc-flight expand FAMILY --out DIR [--force]``   (a scenario family's members as scenario files; see
+:mod:`aftc_flight.scenario.family`)
 ``aftc-flight show DIR [--plots]``   (the table of a finished run again, plots redrawn from its CSV)
 
 Exit codes: 0 ok; 2 bad input (scenario file or options; one ``file:LINE:COL: key: message`` line per
@@ -115,11 +117,14 @@ def _err(quiet: bool, text: str) -> None:
 
 
 def _load(path: str) -> Any:
-    from aftc_flight.scenario import ScenarioError, load_scenario
+    from aftc_flight.scenario import ScenarioError, is_family_file, load_scenario
 
     try:
         return load_scenario(path)
     except ScenarioError as exc:
+        if is_family_file(path):
+            raise BadInput(f"{path}:1:1: family: a scenario family, not a scenario: `aftc-flight expand "
+                           f"{path} --out DIR` writes its members as scenario files") from None
         raise BadInput(str(exc)) from None
 
 
@@ -672,12 +677,17 @@ def _bases_of(paths: Sequence[str]) -> dict[str, int]:
     from aftc_flight.scenario import ScenarioError
     from aftc_flight.scenario.loader import resolve
 
+    from aftc_flight.scenario import family_files, is_family_file
+
     count: dict[str, int] = {}
     for path in paths:
-        try:
-            files = resolve(path).files
-        except ScenarioError:
-            continue
+        if is_family_file(path):  # a family's base file (and what it extends) is a base too
+            files = family_files(path) + [path]
+        else:
+            try:
+                files = resolve(path).files
+            except ScenarioError:
+                continue
         for f in files[:-1]:
             real = os.path.realpath(f)
             count[real] = count.get(real, 0) + 1
@@ -688,9 +698,10 @@ def cmd_validate(args: argparse.Namespace, argv: Sequence[str]) -> int:
     """``aftc-flight validate``: check files, one line per problem.
 
     A file that other given files extend is a *base*: it may leave required keys to the files that
-    extend it, and everything it does give is checked.
+    extend it, and everything it does give is checked. A family file has every member checked (one ok
+    line with the member count).
     """
-    from aftc_flight.scenario import ScenarioError, load_scenario
+    from aftc_flight.scenario import ScenarioError, is_family_file, load_scenario
 
     paths: list[str] = []
     for arg in args.scenarios:  # a directory means every *.yaml below it
@@ -698,6 +709,9 @@ def cmd_validate(args: argparse.Namespace, argv: Sequence[str]) -> int:
     bases = _bases_of(paths)
     bad = 0
     for path in paths:
+        if is_family_file(path):
+            bad += _validate_family(path, args.quiet)
+            continue
         try:
             sc = load_scenario(path)
         except ScenarioError as exc:
@@ -726,11 +740,81 @@ def cmd_validate(args: argparse.Namespace, argv: Sequence[str]) -> int:
     return EXIT_BAD_INPUT if bad else EXIT_OK
 
 
-def cmd_schema(args: argparse.Namespace, argv: Sequence[str]) -> int:
-    """``aftc-flight schema``: print (or write) the JSON Schema."""
-    from aftc_flight.scenario.schema import scenario_json_schema
+def _validate_family(path: str, quiet: bool) -> int:
+    """Check a family file and every member (model, runner's ``check_scenario``, warnings): 1 if bad."""
+    from aftc_flight.scenario import ScenarioError, load_family
 
-    text = json.dumps(scenario_json_schema(), indent=2) + "\n"
+    try:
+        family = load_family(path)
+    except ScenarioError as exc:
+        print(str(exc), file=sys.stderr)
+        return 1
+    members = family.members()
+    first = members[0].scenario
+    try:
+        check = getattr(_runner(first), "check_scenario", None)
+    except _RunnerMissing:
+        check = None  # the runner cannot be imported here: only the format is checked
+    issues = family.check(check) if check is not None else []
+    if issues:
+        print("\n".join(str(i) for i in issues), file=sys.stderr)
+        return 1
+    for warning in family.warnings():
+        print(warning, file=sys.stderr)
+    if not quiet:
+        plants_ = sorted({m.scenario.plant for m in members})
+        print(f"ok  {path}  (family {family.name}: {len(members)} member(s), plant {', '.join(plants_)}, "
+              f"{family.grid_points} grid point(s) x {family.samples} sample(s), varies {', '.join(family.vary_keys)})")
+    return 0
+
+
+def cmd_expand(args: argparse.Namespace, argv: Sequence[str]) -> int:
+    """``aftc-flight expand FAMILY --out DIR``: write each member as ``DIR/<member>.yaml`` (an ordinary
+    scenario file that stands alone) and ``DIR/family.json`` (members and their values)."""
+    from aftc_flight.data import SCHEMA_DIR
+    from aftc_flight.scenario import ScenarioError, is_family_file, load_family
+    from aftc_flight.scenario.family import family_index, member_yaml
+
+    path = _shipped(args.family)
+    if not os.path.isfile(path):
+        raise BadInput(f"{path}:1:1: file not found")
+    if not is_family_file(path):
+        raise BadInput(f"{path}:1:1: family: not a scenario family (a family file has a top-level `family:` "
+                       "key; a scenario is run as it is)")
+    try:
+        family = load_family(path)
+    except ScenarioError as exc:
+        raise BadInput(str(exc)) from None
+    out = Path(args.out)
+    if out.exists() and not out.is_dir():
+        raise BadInput(f"aftc-flight: --out: {out} exists and is not a directory")
+    index_file = out / "family.json"
+    files = {m.name: f"{m.name}.yaml" for m in family.members()}
+    clash = [out / f for f in files.values() if (out / f).exists()]
+    if (index_file.exists() or clash) and not args.force:
+        what = index_file if index_file.exists() else clash[0]
+        raise BadInput(f"aftc-flight: --out: {what} exists; choose another directory or add --force to replace "
+                       "the expansion there")
+    if index_file.exists():  # --force: the files of the expansion it replaces go, so no stale member stays
+        with contextlib.suppress(OSError, ValueError, KeyError, TypeError):
+            old = json.loads(index_file.read_text(encoding="utf-8"))
+            for m in old["members"]:
+                stale = out / Path(str(m["file"])).name
+                if stale.suffix == ".yaml" and stale.name not in files.values():
+                    stale.unlink(missing_ok=True)
+    out.mkdir(parents=True, exist_ok=True)
+    for m in family.members():
+        (out / files[m.name]).write_text(member_yaml(family, m, SCHEMA_DIR, out), encoding="utf-8")
+    index_file.write_text(json.dumps(family_index(family, files), indent=2, allow_nan=False) + "\n", encoding="utf-8")
+    print(f"expanded family {family.name}: {len(family)} member(s) in {out} ({index_file})")
+    return EXIT_OK
+
+
+def cmd_schema(args: argparse.Namespace, argv: Sequence[str]) -> int:
+    """``aftc-flight schema [--family]``: print (or write) the JSON Schema of scenario (or family) files."""
+    from aftc_flight.scenario.schema import family_json_schema, scenario_json_schema
+
+    text = json.dumps(family_json_schema() if args.family else scenario_json_schema(), indent=2) + "\n"
     if args.out:
         Path(args.out).parent.mkdir(parents=True, exist_ok=True)
         Path(args.out).write_text(text, encoding="utf-8")
@@ -928,11 +1012,18 @@ def build_parser() -> argparse.ArgumentParser:
     ca.add_argument("--quiet", "-q", action="store_true", help="no progress bar, no table")
     ca.add_argument("--engine", choices=ENGINES, default="auto", help=ENGINE_HELP)
     ca.set_defaults(func=cmd_campaign)
-    v = sub.add_parser("validate", help="check scenario files")
-    v.add_argument("scenarios", nargs="+", metavar="SCENARIO", help="files, or directories (every *.yaml below)")
+    v = sub.add_parser("validate", help="check scenario and scenario family files")
+    v.add_argument("scenarios", nargs="+", metavar="SCENARIO",
+                   help="scenario or family files, or directories (every *.yaml below)")
     v.add_argument("--quiet", "-q", action="store_true")
     v.set_defaults(func=cmd_validate)
-    s = sub.add_parser("schema", help="print the scenario JSON Schema")
+    e = sub.add_parser("expand", help="write a scenario family's members as scenario files")
+    e.add_argument("family", metavar="FAMILY", help="family YAML file, or a shipped family's name (families/...)")
+    e.add_argument("--out", metavar="DIR", required=True, help="directory for <member>.yaml and family.json")
+    e.add_argument("--force", action="store_true", help="replace an expansion already in --out DIR")
+    e.set_defaults(func=cmd_expand)
+    s = sub.add_parser("schema", help="print the scenario (or --family: the family) JSON Schema")
+    s.add_argument("--family", action="store_true", help="the JSON Schema of scenario family files")
     s.add_argument("--out", metavar="FILE", help="write to FILE instead of stdout")
     s.set_defaults(func=cmd_schema)
     sh = sub.add_parser("show", help="print a run directory's table again (and --plots: redraw its plots)")

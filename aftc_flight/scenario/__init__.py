@@ -42,6 +42,10 @@ scenario_sha256(path)
     SHA-256 of the file and its ``extends`` bases.
 issue_at(path, loc, message) -> ScenarioIssue
     File/line of a model path (``("faults", 0, "mode")``) for checks made after validation (runners).
+load_family(path) -> Family, is_family_file(path) -> bool, family_files(path), family_json_schema()
+    Scenario families (:mod:`~aftc_flight.scenario.family`): a base scenario and a ``vary:`` mapping of key
+    paths to grids or seeded distributions; ``Family.members()`` -> ``FamilyMember`` (``index, name,
+    scenario, params, document``), each validated like a scenario file.
 UNITS, split_unit, to_si
     Accepted unit suffixes (deg, rad, dps, radps, m, ft, km, mps, kts, s, ms, min, hz, atm, pu, a).
 
@@ -93,7 +97,7 @@ from .model import (
     load_scenario,
     validate_scenario,
 )
-from .schema import dump_scenario, scenario_json_schema
+from .schema import dump_scenario, family_json_schema, scenario_json_schema
 from .shapes import (
     IntermittentShape,
     RampShape,
@@ -114,5 +118,7 @@ __all__ = [
     "IntermittentShape", "RampShape", "Shape", "SineShape", "SquareShape", "StepShape", "SumShape",
     "TriangleShape", "UNITS", "split_unit", "to_si", "dump_scenario", "scenario_json_schema", "issue_at",
     "PEMFCInitial", "LFCInitial", "YF22Initial", "Reference", "scenario_warnings",
+    "Family", "FamilyMember", "load_family", "is_family_file", "family_files", "family_json_schema",
 ]
 from .model import LFCInitial, PEMFCInitial, Reference, YF22Initial  # noqa: E402
+from .family import Family, FamilyMember, family_files, is_family_file, load_family  # noqa: E402

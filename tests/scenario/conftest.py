@@ -5,6 +5,8 @@ from __future__ import annotations
 import re
 from pathlib import Path
 
+from aftc_flight.scenario import is_family_file
+
 REPO = Path(__file__).resolve().parents[2]
 BROKEN_DIR = REPO / "tests" / "broken_scenarios"
 SCENARIOS_DIR = REPO / "scenarios"
@@ -22,5 +24,11 @@ def broken_cases() -> list[tuple[Path, str | None, int, str]]:
 
 
 def shipped_scenarios() -> list[Path]:
-    """Every scenario file under scenarios/ except the partial bases in scenarios/base/."""
-    return sorted(p for p in SCENARIOS_DIR.rglob("*.yaml") if "base" not in p.relative_to(SCENARIOS_DIR).parts)
+    """Every scenario file under scenarios/ except the partial bases in scenarios/base/ and the families."""
+    return sorted(p for p in SCENARIOS_DIR.rglob("*.yaml")
+                  if "base" not in p.relative_to(SCENARIOS_DIR).parts and not is_family_file(p))
+
+
+def shipped_families() -> list[Path]:
+    """Every scenario family file under scenarios/ (scenarios/families/)."""
+    return sorted(p for p in SCENARIOS_DIR.rglob("*.yaml") if is_family_file(p))
