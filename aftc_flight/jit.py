@@ -4,6 +4,12 @@ never stale.
 ``kernel`` / ``kernel(**options)`` is ``numba.njit(cache=True, **options)``: every compiled function of
 ``aftc_flight`` and ``pemfc_lfc`` (and of a researcher's own package) is declared with it.
 
+``python(f)`` is the same source, uncompiled: the kernel's own Python function, with every kernel it
+calls (directly, or through a module it imported: ``fk.step(...)``) swapped for that kernel's
+uncompiled twin, so nothing is compiled when it runs. This is the ``--engine python`` of one
+implementation: for debugging, stepping through with a debugger, and coverage. (With
+``NUMBA_DISABLE_JIT=1`` numba itself turns every kernel into plain Python for the whole process.)
+
 Why a cache of our own making
 -----------------------------
 Numba's on-disk cache checks a compiled function against the source file *it* was defined in. A
@@ -24,13 +30,15 @@ import ast
 import functools
 import hashlib
 import os
+import sys
+import types
 from pathlib import Path
 from typing import Any, Callable
 
 import numba
 from numba.core import caching
 
-__all__ = ["kernel", "source_closure", "sources_stamp"]
+__all__ = ["kernel", "python", "is_kernel", "source_closure", "sources_stamp"]
 
 #: this package's directory: modules of other packages that import from it are followed into it
 _FRAMEWORK = Path(__file__).resolve().parent
@@ -174,11 +182,76 @@ def _install_locators() -> None:
 _install_locators()
 
 
+#: every dispatcher made by :func:`kernel`, by id (its Python function is ``.py_func``)
+_KERNELS: dict[int, Any] = {}
+
+
 def kernel(fn: Callable | None = None, **options: Any):
     """``numba.njit(cache=True, **options)`` with the package's cache locators (module docstring).
 
     Use as ``@kernel`` or ``@kernel(_nrt=False)``.
     """
     if fn is None:
-        return lambda f: numba.njit(cache=True, **options)(f)
-    return numba.njit(cache=True, **options)(fn)
+        return lambda f: kernel(f, **options)
+    disp = numba.njit(cache=True, **options)(fn)
+    if hasattr(disp, "py_func"):  # (with NUMBA_DISABLE_JIT numba hands back the function itself)
+        _KERNELS[id(disp)] = disp
+    return disp
+
+
+def is_kernel(obj: Any) -> bool:
+    """Whether ``obj`` is a dispatcher made by :func:`kernel`."""
+    return obj is not None and _KERNELS.get(id(obj)) is obj
+
+
+#: uncompiled twins: by id of the dispatcher, and the twin globals of each module, by module name
+_TWINS: dict[int, Callable] = {}
+_TWIN_GLOBALS: dict[str, dict[str, Any]] = {}
+_TWIN_MODULES: dict[str, types.ModuleType] = {}
+
+
+def _twin_module(mod: types.ModuleType) -> types.ModuleType:
+    """A stand-in for ``mod`` whose kernels are their twins (for ``from . import fk; fk.step()``)."""
+    twin = _TWIN_MODULES.get(mod.__name__)
+    if twin is None:
+        twin = types.ModuleType(mod.__name__, mod.__doc__)
+        _TWIN_MODULES[mod.__name__] = twin
+        twin.__dict__.update(_twin_globals(mod.__name__))
+    return twin
+
+
+def _twin_globals(module_name: str) -> dict[str, Any]:
+    """The globals of ``module_name`` with every kernel swapped for its twin (built once, shared by
+    every twin function of the module, filled before any twin runs)."""
+    g = _TWIN_GLOBALS.get(module_name)
+    if g is not None:
+        return g
+    mod = sys.modules[module_name]
+    g = dict(vars(mod))
+    _TWIN_GLOBALS[module_name] = g
+    for name, value in list(g.items()):
+        if is_kernel(value):
+            g[name] = python(value)
+        elif isinstance(value, types.ModuleType) and any(is_kernel(v) for v in vars(value).values()):
+            g[name] = _twin_module(value)
+    return g
+
+
+def python(fn: Any) -> Callable:
+    """The uncompiled twin of the kernel ``fn`` (module docstring); a plain function is returned as is."""
+    if not is_kernel(fn):
+        return fn
+    twin = _TWINS.get(id(fn))
+    if twin is not None:
+        return twin
+    f = fn.py_func
+    g = _twin_globals(f.__module__)
+    twin = types.FunctionType(f.__code__, g, f.__name__, f.__defaults__, f.__closure__)
+    twin.__qualname__, twin.__doc__, twin.__wrapped__ = f.__qualname__, f.__doc__, f
+    twin.__kwdefaults__ = f.__kwdefaults__
+    _TWINS[id(fn)] = twin
+    # the module's twin globals may have been built before this kernel existed there (or hold the
+    # dispatcher): point its name at the twin
+    if g.get(f.__name__) is fn:
+        g[f.__name__] = twin
+    return twin

@@ -27,9 +27,9 @@ def active_ftc_with(monkeypatch):
 
         from aftc_flight.controllers.active_ftc import ActiveFTCController
         from aftc_flight.controllers.defaults import DEFAULT_FDI
-        from aftc_flight.flight import runner
+        from aftc_flight.flight import setup as flight_setup
 
-        build = runner.build_controller
+        build = flight_setup.build_controller
 
         def patched(name, *a, **k):
             c = build(name, *a, **k)
@@ -40,6 +40,6 @@ def active_ftc_with(monkeypatch):
                                        accel_filter=c.accel_filter, thresholds_rad=c.thresholds_rad,
                                        persistence_s=c.persistence_s, clear_fraction=c.clear_fraction)
 
-        monkeypatch.setattr(runner, "build_controller", patched)
+        monkeypatch.setattr(flight_setup, "build_controller", patched)
 
     return apply

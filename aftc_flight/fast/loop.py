@@ -97,7 +97,7 @@ def _replaced_reference_piece() -> str | None:
     """The first reference method or function the compiled loop re-implements that has been replaced
     at run time (monkeypatched), or None: such a run is the reference's to fly."""
     from ..airframe import jsbsim_plant, kinematics
-    from ..flight import faults, guidance, links, plant, runner, sensors
+    from ..flight import faults, guidance, links, plant, sensors, setup
 
     for klass in (sensors.SensorModel, faults.FaultInjector, plant.JSBSimIO, jsbsim_plant.JSBSimPlant,
                   guidance.GuidancePlan, links.LinkBank):
@@ -107,7 +107,7 @@ def _replaced_reference_piece() -> str | None:
                                           or not f.__qualname__.startswith(klass.__name__ + ".")):
                 return f"{klass.__module__}.{klass.__name__}.{name}"
     for mod, names in ((guidance, ("build_plan", "prefilter", "prefilter_matrices")),
-                       (runner, ("signal_names", "_limits")),
+                       (setup, ("signal_names", "surface_limits")),
                        (jsbsim_plant, ("ned_from_origin",)), (kinematics, ("wind_angles",))):
         for n in names:
             f = getattr(mod, n, None)
@@ -141,7 +141,7 @@ def covers(scenario, controller: str, sinks: Sequence = (), *, python_controller
     (``runner.signal_names()`` changed).
     """
     from ..controllers import CONTROLLERS
-    from ..flight import runner
+    from ..flight import setup
     from ..flight.faults import unsupported_faults
 
     if getattr(scenario, "plant", "yf22") != "yf22":
@@ -159,7 +159,7 @@ def covers(scenario, controller: str, sinks: Sequence = (), *, python_controller
     patched = _replaced_reference_piece()
     if patched is not None:
         return f"{patched} was replaced at run time (the reference flies it)"
-    if tuple(runner.signal_names()) != K.REC_NAMES:
+    if tuple(setup.signal_names()) != K.REC_NAMES:
         return "the runner's step-record names differ from the compiled record layout"
     return None
 
@@ -167,7 +167,7 @@ def covers(scenario, controller: str, sinks: Sequence = (), *, python_controller
 # ------------------------------------------------------------------ packing of the reference objects
 def _pack_injector(injector, limits, dt_s):
     """``(ip, ist, fi, fv)`` of a freshly built :class:`~aftc_flight.flight.faults.FaultInjector`."""
-    from ..flight.runner import _T_PINV
+    from ..flight.setup import T_PINV
 
     act = injector.act
     frames = int(act.frames)
@@ -180,7 +180,7 @@ def _pack_injector(injector, limits, dt_s):
     ip[K.IP_HI:K.IP_HI + 6] = act._hi
     ip[K.IP_NMIN:K.IP_NMIN + 6] = limits[0]
     ip[K.IP_NMAX:K.IP_NMAX + 6] = limits[1]
-    ip[K.IP_TPINV:K.IP_TPINV + 18] = np.asarray(_T_PINV, dtype=float).ravel()
+    ip[K.IP_TPINV:K.IP_TPINV + 18] = np.asarray(T_PINV, dtype=float).ravel()
     ist = np.zeros(K.IS_BUF + 6 * max(frames, 1))
     ist[K.IS_Z:K.IS_Z + 6] = act._z
     ist[K.IS_PREV:K.IS_PREV + 6] = act._prev
@@ -264,7 +264,8 @@ def run(scenario, controller: str, *, seed: int | None = None, sinks: Sequence =
     from ..airframe.data import SURFACES
     from ..controllers import CONTROLLERS
     from ..controllers.defaults import DEFAULT_FDI
-    from ..flight import runner as R
+    from ..flight import setup as R
+    from ..flight.faults import unsupported_faults
     from .plan_kernel import build_plan_fast
     from ..flight.metrics import flight_metrics
     from ..flight.sensors import FAULT_CHANNELS
@@ -283,7 +284,7 @@ def run(scenario, controller: str, *, seed: int | None = None, sinks: Sequence =
 
     if controller not in CONTROLLERS:
         return fail(f"unknown controller {controller!r}; known: {', '.join(CONTROLLERS)}")
-    refused = R.unsupported_faults(scenario.faults, dt, n_steps, seed)
+    refused = unsupported_faults(scenario.faults, dt, n_steps, seed)
     if refused:
         return fail(f"faults[{refused[0][0]}]: {refused[0][1]}")
     why = covers(scenario, controller, sinks, python_controller=True)

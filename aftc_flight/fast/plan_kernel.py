@@ -16,8 +16,6 @@ product on 64 vectors at each call and picks the form that reproduces it exactly
 
 from __future__ import annotations
 
-
-import numba
 import numpy as np
 from llvmlite import ir
 from numba.core import types

@@ -13,7 +13,7 @@ runner.signal_names()      the step-record names published (CONTRACTS.md + ``*_p
                            ``sensor_fault_<ch>_<unit>``: what the sensor faults add to each measurement)
 runner.check_scenario(s)   ``[(loc, message)]`` of what the runner refuses before flying (link-fault shapes
                            that would fly silently wrong: delay < dt/2 or < 0, dropout outside [0, 1])
-runner.build_controller    controller instance by name with the plant's documented defaults
+setup.build_controller     controller instance by name with the plant's documented defaults
 plant.JSBSimIO             thin JSBSim I/O: start/trim, surface commands, truth, limits, fault hooks;
                            ``JSBSimIO.create(dt, verbose=False)`` (JSBSim's banner only if verbose)
 onboard.DataOnboardModel   onboard model (f_in, B per surface, f_out) from the airframe data file

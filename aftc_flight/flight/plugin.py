@@ -32,7 +32,7 @@ from ..controllers.interface import ControlOutput, FlightCommand
 from .guidance import OnlinePrefilter
 from .onboard import AirframeOnboard
 from .plant import JSBSimIO
-from .runner import build_controller
+from .setup import build_controller
 from .sensors import SensorModel
 
 __all__ = ["FTCAutopilot", "yf22_fdm"]

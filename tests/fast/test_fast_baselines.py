@@ -19,6 +19,7 @@ from aftc_flight.fast import loop
 from aftc_flight.fast.adaptive_kernel import pack_adaptive
 from aftc_flight.fast.indi_kernel import CompiledINDI, pack_indi
 from aftc_flight.flight import runner
+from aftc_flight.flight import setup as flight_setup
 from aftc_flight.scenario.model import load_scenario
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -118,7 +119,7 @@ def test_the_alarm_and_the_weights_are_those_of_the_reference():
 
     sc = _sc("paper/aileron_triangle.yaml", 16.0)
     captured = {}
-    build = runner.build_controller
+    build = flight_setup.build_controller
 
     def keep(name, *a, **k):
         c = build(name, *a, **k)
@@ -126,10 +127,10 @@ def test_the_alarm_and_the_weights_are_those_of_the_reference():
         return c
 
     try:
-        runner.build_controller = keep
+        flight_setup.build_controller = keep
         runner.run(sc, "adaptive-ftc", **_REF_KW)
     finally:
-        runner.build_controller = build
+        flight_setup.build_controller = build
     ref = captured["ctrl"]
     assert ref.alarm and np.any(ref.w != 0.0)
     _, _, pa, sa = pack_adaptive(ref)

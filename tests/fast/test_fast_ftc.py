@@ -141,11 +141,12 @@ def _capture(path: str, duration_s: float):
     ControlOutput, events raised in the step)``, and the RunResult.
     """
     from aftc_flight.flight import runner
+    from aftc_flight.flight import setup as flight_setup
     from aftc_flight.scenario import load_scenario
 
     sc = load_scenario(ROOT / path).model_copy(update={"duration_s": duration_s})
     box: dict = {}
-    build = runner.build_controller
+    build = flight_setup.build_controller
 
     class Recording:
         def __init__(self, inner):
@@ -172,11 +173,11 @@ def _capture(path: str, duration_s: float):
         box["rec"] = Recording(build(*a, **k))
         return box["rec"]
 
-    runner.build_controller = recording_build
+    flight_setup.build_controller = recording_build
     try:
         res = runner.run(sc, "active-ftc")
     finally:
-        runner.build_controller = build
+        flight_setup.build_controller = build
     a, k = box["args"]
 
     def make_fresh():
@@ -264,17 +265,18 @@ def test_compiled_active_ftc_flies_the_same_closed_loop(recorded):
     """CompiledActiveFTC as the runner's controller: the same signals and Events as the reference run."""
     from aftc_flight.fast.ftc_kernel import CompiledActiveFTC
     from aftc_flight.flight import runner
+    from aftc_flight.flight import setup as flight_setup
     from aftc_flight.scenario import load_scenario
 
     path, d = CASES["right_aileron_stuck"]
     ref = recorded["right_aileron_stuck"][2]
     sc = load_scenario(ROOT / path).model_copy(update={"duration_s": d})
-    build = runner.build_controller
-    runner.build_controller = lambda *a, **k: CompiledActiveFTC.from_controller(build(*a, **k))
+    build = flight_setup.build_controller
+    flight_setup.build_controller = lambda *a, **k: CompiledActiveFTC.from_controller(build(*a, **k))
     try:
         res = runner.run(sc, "active-ftc")
     finally:
-        runner.build_controller = build
+        flight_setup.build_controller = build
     assert res.status == ref.status == "ok"
     assert res.events == ref.events
     worst = max(float(np.max(np.abs(res.signals[k] - ref.signals[k]))) for k in ref.signals)

@@ -419,11 +419,12 @@ _PYTHON_ENGINE = _python_engine()
 
 def _record(path, duration_s, monkeypatch, status="ok"):
     from aftc_flight.flight import runner
+    from aftc_flight.flight import setup as flight_setup
     from aftc_flight.scenario.loader import load_scenario_file
     sc = load_scenario_file(path)
     sc = sc.model_copy(update={"duration_s": duration_s})
     made = {}
-    orig = runner.build_controller
+    orig = flight_setup.build_controller
 
     def build(name, model, alloc, dt_s, *a, **kw):
         rec = _Recording(orig(name, model, alloc, dt_s, *a, **kw))
@@ -431,7 +432,7 @@ def _record(path, duration_s, monkeypatch, status="ok"):
         return rec
 
     with monkeypatch.context() as mp:
-        mp.setattr(runner, "build_controller", build)
+        mp.setattr(flight_setup, "build_controller", build)
         res = runner.run(sc, "ndi", **_PYTHON_ENGINE)
     assert res.status == status, res.message
     return made, res
@@ -492,15 +493,16 @@ def test_ndi_step_recorded_with_declared_failures(recorded, declare):
 def test_compiled_ndi_flies_the_same_run(recorded, monkeypatch):
     """The runner flying CompiledNDI gives the reference run's surface commands (closed loop)."""
     from aftc_flight.flight import runner
+    from aftc_flight.flight import setup as flight_setup
     from aftc_flight.scenario.loader import load_scenario_file
     _, res_ref = recorded["paper"]
     sc = load_scenario_file(ROOT / "scenarios/paper/aileron_triangle.yaml").model_copy(update={"duration_s": 3.0})
-    orig = runner.build_controller
+    orig = flight_setup.build_controller
 
     def build(name, model, alloc, dt_s, *a, **kw):
         return K.CompiledNDI(model, alloc, dt_s) if name == "ndi" else orig(name, model, alloc, dt_s, *a, **kw)
 
-    monkeypatch.setattr(runner, "build_controller", build)
+    monkeypatch.setattr(flight_setup, "build_controller", build)
     res = runner.run(sc, "ndi", **_PYTHON_ENGINE)
     assert res.status == "ok"
     for s_ in SURFACES:

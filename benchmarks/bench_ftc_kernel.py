@@ -1,6 +1,6 @@
 """Benchmark of the compiled active-FTC kernel (prints figures; not a test).
 
-``python -m aftc_flight.fast.bench_ftc [--scenario PATH] [--duration S] [--repeats R]``
+``python benchmarks/bench_ftc_kernel.py [--scenario PATH] [--duration S] [--repeats R]``
 
 Flies the scenario (default: the realistic right-aileron-stuck case, 14 s: alarms, a declaration
 and the re-ganged allocation) once with the Python runner and active FTC, recording the packed
@@ -23,16 +23,17 @@ from pathlib import Path
 
 import numpy as np
 
-ROOT = Path(__file__).resolve().parents[2]
+ROOT = Path(__file__).resolve().parents[1]
 
 
 def _record(path: str, duration_s: float):
-    from ..flight import runner
-    from ..scenario import load_scenario
+    from aftc_flight.flight import runner
+    from aftc_flight.flight import setup as flight_setup
+    from aftc_flight.scenario import load_scenario
 
     sc = load_scenario(path).model_copy(update={"duration_s": duration_s})
     box: dict = {"steps": []}
-    build = runner.build_controller
+    build = flight_setup.build_controller
 
     class Recording:
         def __init__(self, inner):
@@ -53,11 +54,11 @@ def _record(path: str, duration_s: float):
         box["args"] = (a, k)
         return Recording(build(*a, **k))
 
-    runner.build_controller = recording_build
+    flight_setup.build_controller = recording_build
     try:
         res = runner.run(sc, "active-ftc")
     finally:
-        runner.build_controller = build
+        flight_setup.build_controller = build
     a, k = box["args"]
 
     def make_fresh():
@@ -75,17 +76,17 @@ def main(argv=None) -> None:
     ap.add_argument("--repeats", type=int, default=5)
     args = ap.parse_args(argv)
     if args.repeats < 1 or not (args.duration > 0):
-        raise SystemExit("bench_ftc: --repeats must be >= 1 and --duration > 0")
+        raise SystemExit("bench_ftc_kernel: --repeats must be >= 1 and --duration > 0")
 
     import numba
 
-    from . import ftc_kernel as F
-    from . import ndi_kernel as nk
+    from aftc_flight.fast import ftc_kernel as F
+    from aftc_flight.fast import ndi_kernel as nk
 
     try:
         make_fresh, steps, res = _record(args.scenario, args.duration)
     except (OSError, ValueError) as e:
-        raise SystemExit(f"bench_ftc: {str(e).splitlines()[0]}") from None
+        raise SystemExit(f"bench_ftc_kernel: {str(e).splitlines()[0]}") from None
     n = len(steps)
     meas = np.array([nk.pack_measured(m) for m, _ in steps])
     cmds = np.array([nk.pack_command(c) for _, c in steps])

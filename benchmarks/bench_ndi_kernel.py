@@ -1,6 +1,6 @@
 """Benchmark of the compiled NDI kernel (prints figures; not a test).
 
-``python -m aftc_flight.fast.bench_ndi [--repeats R] [--calls N]``
+``python benchmarks/bench_ndi_kernel.py [--repeats R] [--calls N]``
 
 Prints the first-call time of ``ndi_step`` in this process (numba compile, or cache load when
 ``__pycache__`` already holds the compiled kernels; set ``NUMBA_CACHE_DIR`` to an empty directory
@@ -35,18 +35,18 @@ def main(argv=None) -> None:
     ap.add_argument("--calls", type=int, default=20000)
     args = ap.parse_args(argv)
     if args.repeats < 1 or args.calls < 1:
-        raise SystemExit("bench_ndi: --repeats and --calls must be >= 1")
+        raise SystemExit("bench_ndi_kernel: --repeats and --calls must be >= 1")
 
     t0 = time.perf_counter()
     import numba
 
-    from ..airframe.data import GANGED_TO_SURFACES, SURFACES
-    from ..controllers.allocation import AllocatorConfig
-    from ..controllers.interface import FlightCommand, Measured
-    from ..controllers.ndi import NDIController
-    from ..flight.onboard import AirframeOnboard
-    from . import layout as L
-    from . import ndi_kernel as K
+    from aftc_flight.airframe.data import GANGED_TO_SURFACES, SURFACES
+    from aftc_flight.controllers.allocation import AllocatorConfig
+    from aftc_flight.controllers.interface import FlightCommand, Measured
+    from aftc_flight.controllers.ndi import NDIController
+    from aftc_flight.flight.onboard import AirframeOnboard
+    from aftc_flight.fast import layout as L
+    from aftc_flight.fast import ndi_kernel as K
     t_import = time.perf_counter() - t0
 
     d2r = math.pi / 180.0
