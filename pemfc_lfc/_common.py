@@ -10,7 +10,7 @@ import numpy as np
 from aftc_flight.runtime import Event, Recorder, RunMeta, RunResult
 
 #: Runners poll sinks for run-time injections at this rate or every step, whichever is slower [E]
-#: (CONTRACTS.md: every step or at >= 50 Hz).
+#: (docs/ARCHITECTURE.md: every step or at >= 50 Hz).
 POLL_HZ = 50.0
 
 

@@ -81,7 +81,7 @@ class FlightCommand:
 class ControlOutput:
     """Controller output: individual surface commands, throttle, and named diagnostics.
 
-    ``diagnostics`` uses step-record names (CONTRACTS.md) in record units where they exist
+    ``diagnostics`` uses step-record names (docs/ARCHITECTURE.md) in record units where they exist
     (``p_cmd_dps``, ``fault_est_aileron_deg``, ``alarm_aileron``...).
     """
 

@@ -9,7 +9,7 @@ runner.run(scenario, controller, *, seed, sinks=(), should_stop=..., progress=No
 plugin.FTCAutopilot(fdm, controller="active-ftc")
     Attach a controller to a FGFDMExec whose loop you own: ``set_command(mu_deg=..)``, ``step()``
     (measure → control → write surface/throttle commands), then your ``fdm.run()``; ``.events``.
-runner.signal_names()      the step-record names published (CONTRACTS.md + ``*_pilot_deg``, ``true_*``,
+runner.signal_names()      the step-record names published (docs/ARCHITECTURE.md + ``*_pilot_deg``, ``true_*``,
                            ``sensor_fault_<ch>_<unit>``: what the sensor faults add to each measurement)
 runner.check_scenario(s)   ``[(loc, message)]`` of what the runner refuses before flying (link-fault shapes
                            that would fly silently wrong: delay < dt/2 or < 0, dropout outside [0, 1])

@@ -5,7 +5,7 @@
 
 1. read the truth from JSBSim, 2. sensor model → measured, 3. guidance → command,
 4. controller → surface commands, 5. scripted / run-time faults → JSBSim FCS properties,
-6. record the step (names of CONTRACTS.md) and publish it to the sinks, 7. ``FGFDMExec.run()``.
+6. record the step (names of docs/ARCHITECTURE.md) and publish it to the sinks, 7. ``FGFDMExec.run()``.
 
 Every controller publishes the same names: for those without FDI (ndi, indi, adaptive-ftc)
 ``fault_est_*``, ``alarm_*`` and ``failed_*`` are 0 and ``RunMeta.fdi_channels`` is empty;

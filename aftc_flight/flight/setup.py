@@ -31,7 +31,7 @@ SENSOR_FAULT_SIGNALS = tuple((c, f"sensor_fault_{c}_" + ("mps" if c == "vt" else
 
 
 def signal_names() -> tuple[str, ...]:
-    """Step-record names published by this runner (CONTRACTS.md, plus ``*_pilot_deg``)."""
+    """Step-record names published by this runner (docs/ARCHITECTURE.md, plus ``*_pilot_deg``)."""
     st = ["alpha_deg", "beta_deg", "mu_deg", "phi_deg", "theta_deg", "psi_deg", "p_dps", "q_dps", "r_dps",
           "vt_mps", "alt_m", "lat_deg", "lon_deg", "n_m", "e_m", "d_m", "gamma_deg", "throttle"]
     names = st + ["true_" + n for n in ("alpha_deg", "beta_deg", "mu_deg", "p_dps", "q_dps", "r_dps")]

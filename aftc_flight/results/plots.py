@@ -17,7 +17,7 @@ its status and time); wrapped angles (μ, φ, ψ, heading, course) are unwrapped
 Each controller keeps its colour, line style, width and z-order in every plot (thick lines under thin
 dashed ones, so overlapping controllers stay visible).
 
-Signals are found by name (the step-record convention of ``docs/CONTRACTS.md``): ``X_cmd_U`` (or
+Signals are found by name (the step-record convention of ``docs/ARCHITECTURE.md``): ``X_cmd_U`` (or
 ``X_ref_U``) pairs with ``X_U`` and its truth ``true_X_U``; ``fault_true_C`` with ``fault_est_C``;
 ``surf_cmd_S_deg``/``surf_pos_S_deg`` (and the PEMFC's ``u_cmd_C``/``u_applied_C``) are actuators.
 

@@ -5,7 +5,7 @@ delivery forms: ``step_row(t_s, row)`` (the record as a row in ``RunMeta.signal_
 Python YF-22 runner builds no per-step mapping) and ``step_block(t_s, rows)`` (k steps at once, what
 the compiled loop delivers, at least every 0.1 s of simulated time). All three forms give the same
 recording and the same MAVLink stream (tested); a block costs a few array operations instead of k
-calls. The sinks subscribe to the step records of docs/CONTRACTS.md; the core and the controllers
+calls. The sinks subscribe to the step records of docs/ARCHITECTURE.md; the core and the controllers
 never import Rerun or pymavlink (both are imported lazily, by the sink that needs them).
 
 Blocks and run-time injection: a runner that delivers blocks must call ``poll_injections(t_s)`` of

@@ -2,7 +2,7 @@
 
 ``replay_result`` sends a :class:`RunResult` (e.g. loaded from a results file) through sinks, so a run
 can be watched in Rerun or a ground station after the fact. ``SyntheticFlight`` is a kinematic
-stand-in that publishes the YF-22 step-record names of docs/CONTRACTS.md (a banked turn, a triangle
+stand-in that publishes the YF-22 step-record names of docs/ARCHITECTURE.md (a banked turn, a triangle
 aileron fault, a lagged estimate and threshold alarms); the telemetry tests and the benchmark use it
 as recorded input when no flight runner is involved. It is not a flight model.
 """
@@ -26,7 +26,7 @@ _EARTH_R_M = 6_371_000.0
 
 
 def yf22_signal_names() -> tuple[str, ...]:
-    """The YF-22 step-record names of docs/CONTRACTS.md."""
+    """The YF-22 step-record names of docs/ARCHITECTURE.md."""
     names = list(_STATE) + list(_CMDS)
     for s in SURFACES:
         names += [f"surf_cmd_{s}_deg", f"surf_pos_{s}_deg"]

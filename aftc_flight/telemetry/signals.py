@@ -1,6 +1,6 @@
 """Grouping of step-record signal names into the panels and messages the sinks publish.
 
-Pure functions over ``RunMeta.signal_names`` (docs/CONTRACTS.md, "Step-record names"). Nothing here
+Pure functions over ``RunMeta.signal_names`` (docs/ARCHITECTURE.md, "The step record"). Nothing here
 imports Rerun or pymavlink.
 """
 
