@@ -35,10 +35,16 @@ import types
 from pathlib import Path
 from typing import Any, Callable
 
-import numba
-from numba.core import caching
+try:
+    import numba
+    from numba.core import caching
+except ImportError as _exc:  # numba is a dependency; a broken install runs every kernel as Python
+    numba = caching = None
+    UNAVAILABLE: str | None = f"numba unavailable ({_exc})"
+else:
+    UNAVAILABLE = None
 
-__all__ = ["kernel", "python", "is_kernel", "source_closure", "sources_stamp"]
+__all__ = ["kernel", "python", "is_kernel", "source_closure", "sources_stamp", "UNAVAILABLE"]
 
 #: this package's directory: modules of other packages that import from it are followed into it
 _FRAMEWORK = Path(__file__).resolve().parent
@@ -141,45 +147,46 @@ def sources_stamp(py_file: str | os.PathLike[str]) -> str:
     return _stamp(tuple(files))
 
 
-class _ClosureStampMixin:
-    """A numba cache locator whose freshness stamp covers the kernel's whole source closure; it only
-    takes functions that live in a package (others fall through to numba's own locators)."""
+if caching is not None:
+    class _ClosureStampMixin:
+        """A numba cache locator whose freshness stamp covers the kernel's whole source closure; it only
+        takes functions that live in a package (others fall through to numba's own locators)."""
 
-    _py_file: str
+        _py_file: str
 
-    def get_source_stamp(self) -> Any:
-        return sources_stamp(self._py_file)
+        def get_source_stamp(self) -> Any:
+            return sources_stamp(self._py_file)
 
-    @classmethod
-    def from_function(cls, py_func, py_file):  # noqa: D401 - numba's signature
-        if _package_root(Path(py_file).resolve()) is None:
-            return None
-        return super().from_function(py_func, py_file)
-
-
-class ClosureUserProvidedLocator(_ClosureStampMixin, caching.UserProvidedCacheLocator):
-    """``NUMBA_CACHE_DIR``, when set."""
+        @classmethod
+        def from_function(cls, py_func, py_file):  # noqa: D401 - numba's signature
+            if _package_root(Path(py_file).resolve()) is None:
+                return None
+            return super().from_function(py_func, py_file)
 
 
-class ClosureInTreeLocator(_ClosureStampMixin, caching.InTreeCacheLocator):
-    """The source's ``__pycache__`` when writable."""
+    class ClosureUserProvidedLocator(_ClosureStampMixin, caching.UserProvidedCacheLocator):
+        """``NUMBA_CACHE_DIR``, when set."""
 
 
-class ClosureUserWideLocator(_ClosureStampMixin, caching.UserWideCacheLocator):
-    """The user-wide cache directory (an installed package in a read-only location)."""
+    class ClosureInTreeLocator(_ClosureStampMixin, caching.InTreeCacheLocator):
+        """The source's ``__pycache__`` when writable."""
 
 
-_LOCATORS = (ClosureUserProvidedLocator, ClosureInTreeLocator, ClosureUserWideLocator)
+    class ClosureUserWideLocator(_ClosureStampMixin, caching.UserWideCacheLocator):
+        """The user-wide cache directory (an installed package in a read-only location)."""
 
 
-def _install_locators() -> None:
-    classes = caching.CacheImpl._locator_classes
-    for cls in reversed(_LOCATORS):
-        if cls not in classes:
-            classes.insert(0, cls)
+    _LOCATORS = (ClosureUserProvidedLocator, ClosureInTreeLocator, ClosureUserWideLocator)
 
 
-_install_locators()
+    def _install_locators() -> None:
+        classes = caching.CacheImpl._locator_classes
+        for cls in reversed(_LOCATORS):
+            if cls not in classes:
+                classes.insert(0, cls)
+
+
+    _install_locators()
 
 
 #: every dispatcher made by :func:`kernel`, by id (its Python function is ``.py_func``)
@@ -193,6 +200,8 @@ def kernel(fn: Callable | None = None, **options: Any):
     """
     if fn is None:
         return lambda f: kernel(f, **options)
+    if numba is None:  # (UNAVAILABLE says why; the runners then fly their Python engine)
+        return fn
     disp = numba.njit(cache=True, **options)(fn)
     if hasattr(disp, "py_func"):  # (with NUMBA_DISABLE_JIT numba hands back the function itself)
         _KERNELS[id(disp)] = disp

@@ -63,7 +63,7 @@ from pathlib import Path
 from aftc_flight.fast import loop
 from aftc_flight.flight import runner
 from aftc_flight.flight.plant import JSBSimIO
-from aftc_flight.scenario.model import load_scenario
+from aftc_flight.scenario import load_scenario
 
 ROOT = Path(__file__).resolve().parents[1]
 SCENARIO = ROOT / "scenarios" / "paper" / "aileron_triangle.yaml"
@@ -117,7 +117,7 @@ _COMPILE_SNIPPET = r"""
 import time, sys
 t0 = time.perf_counter()
 from aftc_flight.fast import loop
-from aftc_flight.scenario.model import load_scenario
+from aftc_flight.scenario import load_scenario
 sc = load_scenario(sys.argv[1]).model_copy(update={"duration_s": 0.5})
 t1 = time.perf_counter()
 loop.run(sc, sys.argv[2], seed=1)

@@ -32,7 +32,7 @@ from pathlib import Path  # noqa: E402
 import numpy as np  # noqa: E402
 
 from aftc_flight.results.recording import SalvageSink  # noqa: E402
-from aftc_flight.scenario.model import load_scenario  # noqa: E402
+from aftc_flight.scenario import load_scenario  # noqa: E402
 from pemfc_lfc import lfc_runner, pemfc_runner  # noqa: E402
 from pemfc_lfc.table61 import format_table_6_1, table_6_1  # noqa: E402
 
@@ -41,7 +41,7 @@ ROOT = Path(__file__).resolve().parents[1]
 _FIRST_CALL = """
 import os, time
 t0 = time.perf_counter()
-from aftc_flight.scenario.model import load_scenario
+from aftc_flight.scenario import load_scenario
 from pemfc_lfc import lfc_runner, pemfc_runner
 t1 = time.perf_counter()
 sc = load_scenario({lfc!r}); lfc_runner.run(sc, "resilient", seed=sc.seed)

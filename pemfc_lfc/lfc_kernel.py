@@ -7,7 +7,8 @@ as the Python loop of :func:`pemfc_lfc.lfc_runner.simulate` (the reference path)
    (``y_f[ch] += s_j(t_k)``, shapes sampled beforehand with their vectorised ``values``);
    measurement ``y = y_f + bias + noise`` (noise pre-drawn exactly as the Python path draws it);
 2. anomaly detector: residual ``r = y - C X̂`` (6.11), NNAS ``O_s`` (6.11)-(6.18) on the monitored
-   channels (:func:`pemfc_lfc.fdi_kernel.nnas_update`, seed 3.3-3.26 / EKF 3.10-3.12), core detector;
+   channels (:func:`aftc_flight.core.nnas.nnas_bank_update`, seed 3.3-3.26 / EKF 3.10-3.12), core
+   detector (:func:`aftc_flight.core.detection.detector_step`);
 3. control ``u = -K y`` (``lqr``, 6.22) or ``u = -K (y - O_s)`` (``resilient``, 6.24);
 4. record the step row, stop on divergence (``X·X >= lim²`` or NaN);
 5. exact ZOH propagation (6.1), (6.10): ``X <- Φ X + Γ [u; ΔP_l]``,
@@ -24,9 +25,9 @@ from __future__ import annotations
 
 import numpy as np
 
+from aftc_flight.core.detection import detector_params_view, detector_state_view, detector_step
+from aftc_flight.core.nnas import nnas_bank_update, nnas_params_view, nnas_state_view
 from aftc_flight.jit import kernel
-
-from .fdi_kernel import detector_step, nnas_update
 
 #: kernel return codes
 OK, DIVERGED, BAD_ESTIMATE = 0, 1, 2
@@ -37,14 +38,15 @@ N_ROW = 54
 
 @kernel
 def lfc_run_steps(k0, k1, t_arr, x, x_hat, injected, f_ch, f_vals, bias, has_bias, noise, has_noise,
-                  C, c_identity, monitored, nnas_st, eta, r_floor, rejected,
-                  th, cl, need, alarm, count, run_start,
+                  C, c_identity, monitored, nnas_dims, nnas_p, nnas_s, det_p, det_s,
                   K, resilient, phi, gam, fd, gd_u, gd_y, loads, lim2,
                   rows, changes, onsets):
     """Run steps ``k0 <= k < k1``; returns ``(status, k_next, channel)``.
 
-    State arrays updated in place: ``x`` (10), ``x_hat`` (10), ``nnas_st`` (n_mon, 18), ``rejected``
-    (n_mon), detector ``alarm``/``count``/``run_start`` (n_mon). Outputs: ``rows[k]`` (54, the step
+    The FDI state is the core kernels' flat buffers, read through their named views: NNAS bank
+    ``nnas_p``/``nnas_s`` of ``nnas_dims = (n_mon, m_max, n_max)`` (:class:`aftc_flight.core.nnas.NNASParams`,
+    :class:`~aftc_flight.core.nnas.NNASState`), detector ``det_p``/``det_s`` of n_mon channels.
+    State arrays updated in place: ``x`` (10), ``x_hat`` (10), ``nnas_s``, ``det_s``. Outputs: ``rows[k]`` (54, the step
     record), ``changes[k]`` (n_mon, detector change codes), ``onsets[k]`` (n_mon, onset of a new
     alarm). ``status`` is :data:`OK` (``k_next = k1``), :data:`DIVERGED` (row ``k_next - 1`` recorded,
     then the state left the bound) or :data:`BAD_ESTIMATE` (non-finite estimate on ``channel``).
@@ -67,8 +69,13 @@ def lfc_run_steps(k0, k1, t_arr, x, x_hat, injected, f_ch, f_vals, bias, has_bia
     ob = np.empty(N)
     oc = np.empty(N)
     cx = np.empty(N)
-    chg = np.empty(nm, dtype=np.int8)
-    ons = np.empty(nm)
+    chg = np.zeros(nm, dtype=np.int8)
+    res_m = np.empty(nm)
+    npar = nnas_params_view(nnas_p, nnas_dims[0], nnas_dims[1], nnas_dims[2])
+    nst = nnas_state_view(nnas_s, nnas_dims[0], nnas_dims[1], nnas_dims[2])
+    dpar = detector_params_view(det_p, nm)
+    dst = detector_state_view(det_s, nm)
+    alarm = dst.alarm
     for k in range(k0, k1):
         t = t_arr[k]
         # 1. measurement (6.35)
@@ -92,19 +99,17 @@ def lfc_run_steps(k0, k1, t_arr, x, x_hat, injected, f_ch, f_vals, bias, has_bia
             for i in range(N):
                 res[i] = y[i] - cx[i]
         for j in range(nm):
-            ok, m_next = nnas_update(nnas_st[j], res[monitored[j]], eta[j], r_floor[j])
-            if not ok:
-                rejected[j] += 1
-            est_m[j] = m_next
-        bad = detector_step(t, est_m, th, cl, need, alarm, count, run_start, chg, ons)
-        if bad >= 0:
-            return BAD_ESTIMATE, k, bad
+            res_m[j] = res[monitored[j]]
+        nnas_bank_update(npar, nst, res_m, est_m)   # hold mode (the runner compiles no other)
+        bad = detector_step(dpar, dst, t, est_m, chg)
+        if bad:
+            return BAD_ESTIMATE, k, bad - 1
         for i in range(N):
             o_s[i] = 0.0
         for j in range(nm):
             o_s[monitored[j]] = est_m[j]
             changes[k, j] = chg[j]
-            onsets[k, j] = ons[j]
+            onsets[k, j] = dst.run_start[j]
         # 3. control law (6.22) / (6.24), as the Python ``-(K @ y)`` / ``-(K @ (y - O_s))``
         for i in range(N):
             ye[i] = y[i] - o_s[i]

@@ -38,7 +38,7 @@ from aftc_flight.runtime import (
 
 from ._common import (
     SinkFan, check_engine, chunk_bounds, detection_list, fault_interval, finish_run, loop_strides, merge_intervals,
-    never_stop, onset_steps, persistence_samples, replay, restore_detector, time_grid,
+    never_stop, onset_steps, replay, restore_detector, time_grid,
 )
 from .lfc_control import (
     CONTROLLERS,
@@ -179,9 +179,13 @@ def compiled_unsupported(cfg: LFCRunConfig, sinks: Sequence[Any] = ()) -> str | 
     c = cfg.nnas.config
     if not (c.m == 1 and c.n == 1) or c.nonfinite != "hold":
         return "NNAS channels other than m = n = 1 with nonfinite='hold' are not compiled"
+    from aftc_flight import jit
+
+    if jit.UNAVAILABLE:
+        return jit.UNAVAILABLE
     try:
         from . import lfc_kernel  # noqa: F401
-    except ImportError as exc:  # numba missing or broken
+    except ImportError as exc:  # numba broken
         return f"numba unavailable ({exc})"
     return None
 
@@ -320,6 +324,9 @@ def simulate_compiled(cfg: LFCRunConfig, controller: str, *, seed: int, sinks: S
     and stop callback the whole run is one kernel call. Sinks that poll run-time injections are not
     served here (:func:`compiled_unsupported`: :func:`run` falls back to :func:`simulate`).
     """
+    from aftc_flight import jit
+    from aftc_flight.core.detection import detector_state_view
+
     from .lfc_kernel import BAD_ESTIMATE, DIVERGED, N_ROW, lfc_run_steps
 
     wall0 = time.perf_counter()
@@ -341,17 +348,9 @@ def simulate_compiled(cfg: LFCRunConfig, controller: str, *, seed: int, sinks: S
     fan.start(meta)
     _, progress_every = loop_strides(cfg.dt_s)
     nm = monitored.size
-    ncfg = cfg.nnas.config
-    nnas_st = np.array(ad.bank.snapshot().channels, dtype=float).reshape(nm, 18)
-    eta = np.full(nm, float(ncfg.eta))
-    r_floor = np.full(nm, float(ncfg.r_floor))
-    rejected = np.zeros(nm, dtype=np.int64)
-    th = np.ascontiguousarray(detector.thresholds, dtype=float)
-    cl = np.ascontiguousarray(detector.clear_levels, dtype=float)
-    need = persistence_samples(detector.persistence_s, cfg.dt_s)
-    alarm = np.zeros(nm)
-    count = np.zeros(nm, dtype=np.int64)
-    run_start = np.full(nm, np.nan)
+    bank = ad.bank  # the core kernels' buffers (fresh state); named views inside the kernel
+    det_s = detector.state_buffer.copy()
+    dst = jit.python(detector_state_view)(det_s, nm)
     x = np.array(cfg.x0, dtype=float)
     x_hat = np.array(ad.observer.x_hat, dtype=float)
     obs = ad.observer
@@ -361,8 +360,9 @@ def simulate_compiled(cfg: LFCRunConfig, controller: str, *, seed: int, sinks: S
     noise_arr = noise if noise is not None else np.zeros((1, N))
     args_tail = (t_arr, x, x_hat, np.zeros(N), f_ch, np.ascontiguousarray(f_vals), np.asarray(cfg.bias_pu, float),
                  bool(np.any(cfg.bias_pu)), noise_arr, noise is not None, np.ascontiguousarray(C, dtype=float),
-                 bool(ad._c_identity), monitored.astype(np.int64), nnas_st, eta, r_floor, rejected,
-                 th, cl, need, alarm, count, run_start, np.ascontiguousarray(K), controller == "resilient",
+                 bool(ad._c_identity), monitored.astype(np.int64), bank.dims, bank.params_buffer.copy(),
+                 bank.state_buffer.copy(), detector.params_buffer.copy(), det_s, np.ascontiguousarray(K),
+                 controller == "resilient",
                  np.ascontiguousarray(phi), np.ascontiguousarray(gam), np.ascontiguousarray(obs.Fd),
                  np.ascontiguousarray(ad._gd_u), np.ascontiguousarray(ad._gd_y), np.ascontiguousarray(cfg.load_pu),
                  DIVERGED_PU * DIVERGED_PU, rows, changes, onsets)
@@ -402,7 +402,7 @@ def simulate_compiled(cfg: LFCRunConfig, controller: str, *, seed: int, sinks: S
             break
         if progress is not None and (k_next - 1) % progress_every == 0:
             progress(float(t_arr[k_next - 1]))
-    restore_detector(detector, t_arr, changes[:n_done], onsets[:n_done], alarm, count, run_start)
+    restore_detector(detector, t_arr, changes[:n_done], onsets[:n_done], dst.alarm, dst.count, dst.run_start)
     rec = Recorder(names, max(1, n_done))
     rec.append_block(t_arr[:n_done], rows[:n_done])
     sig = rec.signals()

@@ -9,9 +9,10 @@ Python reference (:func:`pemfc_lfc.pemfc_runner.simulate`, :class:`pemfc_lfc.pem
 2. controller: output terms G_11, G_22, p_1, p_3 of (5.19); from the second sample the actuator
    observer (5.20) ``û = G⁻¹(ẏ - p d)`` (backward difference, trapezoid model terms), residual
    ``r = û - u`` (3.33) and remaining fault ``ρ = û - u_nom`` (optionally low-passed), NNAS
-   (:func:`pemfc_lfc.fdi_kernel.nnas_update`, seed 3.3-3.26 / EKF 3.10-3.12, m = n = 1), detector,
-   fault analyzer (seed Algorithm 1; a declared valve restarts its NNAS channel and filters and the
-   redundant valve takes the channel); PI (3.39) + FBL (5.21) + compensation (5.22), valve limits and
+   (:func:`aftc_flight.core.nnas.nnas_bank_update`, seed 3.3-3.26 / EKF 3.10-3.12), detector
+   (:func:`aftc_flight.core.detection.detector_step`), fault analyzer (seed Algorithm 1,
+   :func:`aftc_flight.core.analyzer.analyzer_step`; a declared valve restarts its NNAS channel and
+   filters and the redundant valve takes the channel); PI (3.39) + FBL (5.21) + compensation (5.22), valve limits and
    conditional integration;
 3. valves: the primary valve applies the scripted faults (bias added; latching modes
    loss_of_effectiveness / float / stuck / hardover as :class:`aftc_flight.core.ActuatorFault`) until
@@ -28,10 +29,12 @@ import math
 
 import numpy as np
 
+from aftc_flight.core.analyzer import analyzer_params_view, analyzer_state_view, analyzer_step
+from aftc_flight.core.detection import detector_params_view, detector_state_view, detector_step
+from aftc_flight.core.nnas import nnas_bank_update, nnas_copy_channel, nnas_params_view, nnas_state_view
 from aftc_flight.jit import kernel
 
 from ._common import A_BIAS, A_FLOAT, A_LOE, A_STUCK
-from .fdi_kernel import analyzer_step, detector_step, nnas_update
 
 #: kernel return codes
 OK, DIVERGED, BAD_ESTIMATE, BAD_REMAINING = 0, 1, 2, 3
@@ -101,15 +104,16 @@ def _lowpass(state, sample, dt, tau):
 @kernel
 def pemfc_run_steps(k0, k1, t_arr, x, i_fc, load_a, ref, s_vals, s_ch, bias, sigma, noise, has_noise,
                     a_ch, a_mode, a_vals, a_limit, a_onset, a_last,
-                    c, s, cs, nnas_st, fresh_st, eta, r_floor, rejected,
-                    th, cl, need, alarm, count, run_start,
-                    tol, an_need, an_count, an_since, failed,
+                    c, s, cs, nnas_dims, nnas_p, nnas_s, nnas_fresh, det_p, det_s, an_p, an_s,
                     rows, changes, onsets, declared):
     """Run steps ``k0 <= k < k1``; returns ``(status, k_next, channel)``.
 
+    The FDI state is the core kernels' flat buffers, read through their named views: NNAS bank
+    ``nnas_p``/``nnas_s`` of ``nnas_dims = (2, m_max, n_max)`` (:class:`aftc_flight.core.nnas.NNASParams`,
+    :class:`~aftc_flight.core.nnas.NNASState`; ``nnas_fresh`` the initial state a declared valve's
+    channel restarts from), detector ``det_p``/``det_s`` and analyzer ``an_p``/``an_s`` of 2 channels.
     State arrays updated in place: ``x`` (5 pressures), controller state ``cs`` (:data:`N_CS`),
-    ``nnas_st`` (2, 18), ``rejected``, detector ``alarm/count/run_start``, analyzer
-    ``an_count/an_since/failed``, actuator-fault latches ``a_onset/a_last`` (NaN = none). Outputs per
+    ``nnas_s``, ``det_s``, ``an_s``, actuator-fault latches ``a_onset/a_last`` (NaN = none). Outputs per
     step: ``rows[k]`` (:data:`N_ROW`), detector ``changes[k]``/``onsets[k]``, analyzer ``declared[k]``.
     ``status``: :data:`OK`, :data:`DIVERGED` (row ``k_next - 1`` recorded, then the plant left its
     domain), :data:`BAD_ESTIMATE` / :data:`BAD_REMAINING` (non-finite estimate / remaining fault on
@@ -136,9 +140,17 @@ def pemfc_run_steps(k0, k1, t_arr, x, i_fc, load_a, ref, s_vals, s_ch, bias, sig
     u_nom_out = np.empty(2)
     u_nom_clip = np.empty(2)
     applied = np.empty(2)
-    chg = np.empty(2, dtype=np.int8)
-    ons = np.empty(2)
+    chg = np.zeros(2, dtype=np.int8)
     dec = np.zeros(2, dtype=np.int8)
+    npar = nnas_params_view(nnas_p, nnas_dims[0], nnas_dims[1], nnas_dims[2])
+    nst = nnas_state_view(nnas_s, nnas_dims[0], nnas_dims[1], nnas_dims[2])
+    nfresh = nnas_state_view(nnas_fresh, nnas_dims[0], nnas_dims[1], nnas_dims[2])
+    dpar = detector_params_view(det_p, 2)
+    dst = detector_state_view(det_s, 2)
+    apar = analyzer_params_view(an_p, 2)
+    ast = analyzer_state_view(an_s, 2)
+    alarm = dst.alarm
+    failed = ast.failed
     kk1 = np.empty(5)
     kk2 = np.empty(5)
     kk3 = np.empty(5)
@@ -183,28 +195,24 @@ def pemfc_run_steps(k0, k1, t_arr, x, i_fc, load_a, ref, s_vals, s_ch, bias, sig
                 for j in range(2):
                     rho[j] = _lowpass(cs[CS_PF0 + j], rho[j], dt, tau_rho)
                     cs[CS_PF0 + j] = rho[j]
+            nnas_bank_update(npar, nst, res, est)   # hold mode (the runner compiles no other)
             for j in range(2):
-                ok, m_next = nnas_update(nnas_st[j], res[j], eta[j], r_floor[j])
-                if not ok:
-                    rejected[j] += 1
-                est[j] = m_next
-                cs[CS_EST0 + j] = m_next
-            bad = detector_step(t, est, th, cl, need, alarm, count, run_start, chg, ons)
-            if bad >= 0:
-                return BAD_ESTIMATE, k, bad
+                cs[CS_EST0 + j] = est[j]
+            bad = detector_step(dpar, dst, t, est, chg)
+            if bad:
+                return BAD_ESTIMATE, k, bad - 1
             for j in range(2):
                 changes[k, j] = chg[j]
-                onsets[k, j] = ons[j]
+                onsets[k, j] = dst.run_start[j]
             if active:
-                bad = analyzer_step(t, alarm, rho, tol, an_need, an_count, an_since, failed, dec)
-                if bad >= 0:
-                    return BAD_REMAINING, k, bad
+                bad = analyzer_step(apar, ast, t, alarm, rho, dec)
+                if bad:
+                    return BAD_REMAINING, k, bad - 1
                 for j in range(2):
                     declared[k, j] = dec[j]
                     if dec[j] != 0:
                         # the failed valve's NNAS restarts and its filters reset; redundant valve in
-                        for q in range(nnas_st.shape[1]):
-                            nnas_st[j, q] = fresh_st[j, q]
+                        nnas_copy_channel(nst, nfresh, j)
                         cs[CS_RF0 + j] = 0.0
                         cs[CS_PF0 + j] = 0.0
                         cs[CS_RED0 + j] = 1.0

@@ -33,7 +33,7 @@ from aftc_flight.runtime import STATUS_DIVERGED, STATUS_INTERRUPTED, STATUS_OK, 
 
 from ._common import (
     ACTUATOR_MODE_CODES, SinkFan, check_engine, chunk_bounds, detection_list, fault_interval, finish_run, loop_strides, merge_intervals,
-    never_stop, onset_steps, persistence_samples, replay, restore_detector, time_grid,
+    never_stop, onset_steps, replay, restore_detector, time_grid,
 )
 from .pemfc_control import (
     CHANNELS, CONTROLLERS, PEMFC_PI, U_MAX_PU, U_MIN_PU, PEMFCController, PEMFCFDIDefaults, PIGains,
@@ -240,9 +240,13 @@ def compiled_unsupported(cfg: PEMFCRunConfig, sinks: Sequence[Any] = ()) -> str 
     c = cfg.fdi.nnas
     if not (c.m == 1 and c.n == 1) or c.nonfinite != "hold":
         return "NNAS channels other than m = n = 1 with nonfinite='hold' are not compiled"
+    from aftc_flight import jit
+
+    if jit.UNAVAILABLE:
+        return jit.UNAVAILABLE
     try:
         from . import pemfc_kernel  # noqa: F401
-    except ImportError as exc:  # numba missing or broken
+    except ImportError as exc:  # numba broken
         return f"numba unavailable ({exc})"
     return None
 
@@ -381,7 +385,9 @@ def simulate_compiled(cfg: PEMFCRunConfig, controller: str, *, seed: int, sinks:
     sinks, then ``progress``. Without sinks, progress and stop callback the run is one kernel call.
     Sinks that poll run-time injections are not served here (:func:`compiled_unsupported`).
     """
-    from aftc_flight.core.analyzer import FailureRecord
+    from aftc_flight import jit
+    from aftc_flight.core.analyzer import FailureRecord, analyzer_state_view
+    from aftc_flight.core.detection import detector_state_view
 
     from .pemfc_kernel import BAD_ESTIMATE, BAD_REMAINING, DIVERGED, N_CS, N_ROW, pemfc_run_steps
 
@@ -422,32 +428,25 @@ def simulate_compiled(cfg: PEMFCRunConfig, controller: str, *, seed: int, sinks:
     s = np.array([cfg.dt_s, cfg.pi.k1_per_s, cfg.pi.k2_per_s2, ctrl._tau, U_MIN_PU, U_MAX_PU,
                   1.0 if ctrl.active else 0.0, ctrl._tau_rho])
     cs = np.zeros(N_CS)
-    fresh = np.array(ctrl.bank.snapshot().channels, dtype=float).reshape(2, 18)
-    nnas_st = fresh.copy()
-    nc = cfg.fdi.nnas
+    bank = ctrl.bank
+    nnas_s = bank.state_buffer.copy()  # the core kernels' buffers; named views inside the kernel
     det = ctrl.detector
     an = ctrl.analyzer
+    det_s = det.state_buffer.copy()
+    an_s = an.state_buffer.copy()
     x = np.array(x0, dtype=float)
     rows = np.empty((n_steps, N_ROW))
     changes = np.zeros((n_steps, 2), dtype=np.int8)
     onsets = np.full((n_steps, 2), np.nan)
     declared = np.zeros((n_steps, 2), dtype=np.int8)
-    alarm = np.zeros(2)
-    count = np.zeros(2, dtype=np.int64)
-    run_start = np.full(2, np.nan)
-    an_count = np.zeros(2, dtype=np.int64)
-    an_since = np.full(2, np.nan)
-    failed = np.zeros(2)
+    dst = jit.python(detector_state_view)(det_s, 2)  # named views of the buffers the kernel advances
+    ast = jit.python(analyzer_state_view)(an_s, 2)
     args = (t_arr, x, np.ascontiguousarray(i_fc, dtype=float), np.ascontiguousarray(cfg.i_load_a, dtype=float),
             np.ascontiguousarray(cfg.ref_atm, dtype=float), s_vals, s_ch, np.asarray(cfg.bias_atm, dtype=float),
             np.asarray(cfg.noise_sigma_atm, dtype=float), noise, noisy,
             a_ch, a_mode, a_vals, a_limit, np.full(len(act), np.nan), np.full(len(act), np.nan),
-            c, s, cs, nnas_st, fresh, np.full(2, float(nc.eta)), np.full(2, float(nc.r_floor)),
-            np.zeros(2, dtype=np.int64),
-            np.ascontiguousarray(det.thresholds, dtype=float), np.ascontiguousarray(det.clear_levels, dtype=float),
-            persistence_samples(det.persistence_s, cfg.dt_s), alarm, count, run_start,
-            np.ascontiguousarray(an.tolerance, dtype=float), int(persistence_samples(an.confirmation_s, cfg.dt_s)[0]),
-            an_count, an_since, failed, rows, changes, onsets, declared)
+            c, s, cs, bank.dims, bank.params_buffer.copy(), nnas_s, bank.state_buffer.copy(),
+            det.params_buffer.copy(), det_s, an.params_buffer.copy(), an_s, rows, changes, onsets, declared)
     chunked = bool(fan.sinks) or progress is not None or should_stop is not never_stop
     status, status_t, message = STATUS_OK, None, ""
     n_done = 0
@@ -472,7 +471,7 @@ def simulate_compiled(cfg: PEMFCRunConfig, controller: str, *, seed: int, sinks:
         ks, js = np.nonzero(declared[k0:k_next])
         for k, j in zip((ks + k0).tolist(), js.tolist()):
             t_c = float(t_arr[k])
-            records.append(FailureRecord(j, CHANNELS[j], t_c, float(an_since[j])))
+            records.append(FailureRecord(j, CHANNELS[j], t_c, float(ast.since[j])))
             pre.setdefault(k, []).extend([
                 Event(t_c, "failure_declared", f"valve {CHANNELS[j]} failed: fault not cancelled after "
                       f"{cfg.fdi.confirmation_s:g} s", channel=CHANNELS[j], severity="error"),
@@ -494,9 +493,9 @@ def simulate_compiled(cfg: PEMFCRunConfig, controller: str, *, seed: int, sinks:
             break
         if progress is not None and (k_next - 1) % progress_every == 0:
             progress(float(t_arr[k_next - 1]))
-    restore_detector(det, t_arr, changes[:n_done], onsets[:n_done], alarm, count, run_start)
-    an.restore((tuple(int(v) for v in an_count.tolist()), tuple(float(v) for v in an_since.tolist()),
-                tuple(bool(v) for v in failed.tolist()), tuple(records)))
+    restore_detector(det, t_arr, changes[:n_done], onsets[:n_done], dst.alarm, dst.count, dst.run_start)
+    an.restore((tuple(int(v) for v in ast.count.tolist()), tuple(float(v) for v in ast.since.tolist()),
+                tuple(bool(v) for v in ast.failed.tolist()), tuple(records)))
     rec = Recorder(names, max(1, n_done))
     rec.append_block(t_arr[:n_done], rows[:n_done])
     sig = rec.signals()

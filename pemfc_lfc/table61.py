@@ -40,7 +40,7 @@ def table_6_1(scenario_dir: str | Path | None = None) -> list[dict]:
     list of dict
         Keys ``scenario, detection, resilient, lqr, ratio`` and ``seed_*`` for the seed's values.
     """
-    from aftc_flight.scenario.model import load_scenario
+    from aftc_flight.scenario import load_scenario
 
     from . import lfc_runner
 

@@ -166,8 +166,9 @@ class ActiveFTCController(NDIController):
                  accel_filter: tuple[float, float] | None = None,
                  thresholds_rad: np.ndarray | None = None,
                  persistence_s: float | None = None, clear_fraction: float | None = None,
-                 reallocation: bool = True) -> None:
+                 reallocation: bool = True, *, engine: str = "compiled") -> None:
         super().__init__(model, alloc, dt_s, gains)
+        self.engine = engine  # of the core FDI kernels (NNAS bank, detectors, analyzer): "compiled" | "python"
         self.fdi = fdi
         self.channels = fdi.channels
         self.thresholds_rad = np.asarray(fdi.thresholds_rad if thresholds_rad is None else thresholds_rad,
@@ -190,9 +191,9 @@ class ActiveFTCController(NDIController):
     def _init_state(self, u0: np.ndarray) -> None:
         cfg = self.allocator.config
         n = len(cfg.surfaces)
-        self.nnas = NNASBank([self._nnas_cfg] * 3)
+        self.nnas = NNASBank([self._nnas_cfg] * 3, engine=self.engine)
         self.detector = Detector(self.thresholds_rad, self.persistence_s, self.clear_fraction, self.dt_s,
-                                 names=self.channels)
+                                 names=self.channels, engine=self.engine)
         self.act_model = ActuatorModel(self.actuator[0], self.actuator[1], self.dt_s, n,
                                        cfg.u_min_rad, cfg.u_max_rad, u0, self._rate())
         self.act_nominal = ActuatorModel(self.actuator[0], self.actuator[1], self.dt_s, n,
@@ -212,7 +213,7 @@ class ActiveFTCController(NDIController):
         self.analyzer = FaultAnalyzer(2.0 * self.thresholds_rad,
                                       self.fdi.compensation_window_s + self.fdi.failure_persistence_s,
                                       self.dt_s, on_failure=lambda i, t: self._pending.append(i),
-                                      names=self.channels)
+                                      names=self.channels, engine=self.engine)
         self._prev_alarm = [False] * 3
         # per-surface position residuals (step 6 of the module docstring), filtered like M
         self._e_cmd = [0.0] * n
@@ -250,10 +251,11 @@ class ActiveFTCController(NDIController):
         self.gain_error = [0.0] * 3
         self._gain_detector = Detector(np.array([x if x is not None else 1e9  # None: off
                                                  for x in self.fdi.gain_thresholds]),
-                                       self.persistence_s, self.clear_fraction, self.dt_s, names=self.channels)
+                                       self.persistence_s, self.clear_fraction, self.dt_s, names=self.channels,
+                                       engine=self.engine)
         self._gain_alarm = [False] * 3
         self._surf_detector = Detector(np.full(n, self.fdi.surface_alarm_rad), self.persistence_s,
-                                       self.clear_fraction, self.dt_s, names=cfg.surfaces)
+                                       self.clear_fraction, self.dt_s, names=cfg.surfaces, engine=self.engine)
         t = self.allocator.ganging
         self._surf_ch = [int(np.argmax(np.abs(t[j]))) if np.any(t[j] != 0) else -1 for j in range(n)]
         self._fail_frames = int(round((self.fdi.compensation_window_s + self.fdi.failure_persistence_s)

@@ -17,15 +17,18 @@ NNAS (``nnas``, seed eqs. 3.3-3.26)
                         one channel's configuration (defaults: the seed's chapter-5 values; Q = 0 is the seed).
     tracking_q(m, n), TRACKING_Q
                         process noise per parameter the tests use to track changing faults at 100 Hz.
-    NNASBank(configs)   bank of channels; ``.step(residual) -> NNASStep``, ``.estimate``, ``.snapshot()``,
+    NNASBank(configs, engine="compiled"|"python")
+                        bank of channels; ``.step(residual) -> NNASStep``, ``.estimate``, ``.snapshot()``,
                         ``.restore(snap)``, ``.reset()``, ``.reset_channel(i)``, ``.run(residuals)``, ``.theta``, ``.P``, ``.R``, ``.rejected``;
                         ``.step_estimates(residual) -> list[float]``: the same update, estimates only (fast path).
                         ``step(r(k))`` returns the estimate M(k+1) of (3.22), which already uses r(k): subtract it
                         at the coming sample. NaN/Inf residuals are held (``valid`` False), never reach θ or P.
     NNASStep            per-channel arrays ``estimate, innovation, margin, eta_bound, eta_ok, margin_ok, valid``.
     NNASSnapshot        immutable full state.
-    sigma, nnas_forward, noise_update, ekf_update, eta_bound, stability_margin
-                        the pure functions (3.4), (3.5)/(3.6)/(3.12), (3.11), (3.10), (3.14), Theorem 2.2.
+    sigma               the activation (3.4).
+    NNASParams, NNASState, nnas_bank_update, nnas_bank_step, nnas_channel_update
+                        the kernels over named state (3.3)-(3.26) that every engine runs (the numpy
+                        references of the equations are in ``tests/naive.py``).
 Detection (``detection``)
     Detector(thresholds, persistence_s, clear_fraction, dt_s, *, names=None, n_channels=None)
                         ``.step(t_s, estimate) -> alarms``; ``.changes``, ``.isolation``, ``.isolated_names``,
@@ -82,12 +85,12 @@ from .nnas import (
     NNASConfig,
     NNASSnapshot,
     NNASStep,
-    ekf_update,
-    eta_bound,
-    nnas_forward,
-    noise_update,
+    NNASParams,
+    NNASState,
+    nnas_bank_step,
+    nnas_bank_update,
+    nnas_channel_update,
     sigma,
-    stability_margin,
 )
 from .metrics import (
     FaultMatch,
@@ -127,7 +130,7 @@ from .shapes import FaultShape, Intermittent, Ramp, Sine, Square, Step, Sum, Tri
 
 __all__ = [
     "TRACKING_Q", "tracking_q", "NNASBank", "NNASConfig", "NNASSnapshot", "NNASStep",
-    "ekf_update", "eta_bound", "nnas_forward", "noise_update", "sigma", "stability_margin",
+    "NNASParams", "NNASState", "nnas_bank_step", "nnas_bank_update", "nnas_channel_update", "sigma",
     "DetectionRecord", "Detector",
     "FaultShape", "Intermittent", "Ramp", "Sine", "Square", "Step", "Sum", "Triangle",
     "FailureRecord", "FaultAnalyzer", "remaining_fault",

@@ -68,13 +68,20 @@ units converges in a fraction of a second (0.5 in < 0.1 s, 1.0 in 0.12 s at 100 
 only as fast as the EKF can grow W (measured: a step of 5 settles to 5 % in 5.7 s, a step of 10 is
 not settled after 15 s). Feed SI residuals (rad, pu), or scale ``theta0[0]`` to the expected fault size.
 
-Performance: for ``m = n = 1`` a plain-float specialisation is used (see
-``benchmarks/bench_nnas.py``); every other ``(m, n)`` uses the numpy pure functions below. A test
-checks that both agree to 1e-12 in θ, P, M, e and the margin; the η bound uses a closed-form
-largest eigenvalue of P on the fast path (``eigvalsh`` on the numpy path) and agrees to ~1e-9 relative.
-:meth:`NNASBank.step_estimates` is the multi-channel fast path for loops that need only ``M(k+1)``:
-the same update (bit-identical, tested) without the ``NNASStep`` arrays and the diagnostics; about
-1.1 µs per m = n = 1 channel-step against 3.7 µs for ``step`` (3 channels, ``benchmarks/bench_nnas.py``).
+Implementation
+--------------
+One implementation, numba kernels over named state (:class:`NNASParams`, :class:`NNASState`:
+``NamedTuple`` views of one flat float64 buffer each, :func:`nnas_params_view`,
+:func:`nnas_state_view`): :func:`nnas_channel_update` (one channel, any ``(m, n)``, loops over the
+small arrays), :func:`nnas_bank_update` (estimates only) and :func:`nnas_bank_step` (with the
+Theorem 2.2 margin and the η bound). For ``m = n = 1`` the arithmetic is in the order of the former
+plain-float path: ``P H`` and ``Hᵀ P H`` as left-to-right sums, the P update on the upper triangle
+and mirrored, ``tanh(0.5 z)``, λmax(P) in closed form for 3×3 (``eigvalsh`` otherwise).
+:class:`NNASBank` is the Python shell: it owns the buffers and calls the kernels, compiled
+(``engine="compiled"``) or as their uncompiled twins (``engine="python"``, :func:`aftc_flight.jit.python`).
+The compiled active FTC and the PEMFC/LFC run kernels call the same kernels on their own buffers.
+The slow numpy references of (3.5)/(3.6)/(3.12), (3.11), (3.10), (3.14), (3.25) live in
+``tests/naive.py``; the kernels are tested against them.
 """
 
 from __future__ import annotations
@@ -82,9 +89,12 @@ from __future__ import annotations
 import math
 import numbers
 from dataclasses import dataclass
-from typing import Sequence
+from typing import NamedTuple, Sequence
 
 import numpy as np
+
+from .. import jit
+from ..jit import kernel
 
 __all__ = [
     "TRACKING_Q",
@@ -93,12 +103,17 @@ __all__ = [
     "NNASStep",
     "NNASSnapshot",
     "NNASBank",
+    "NNASParams",
+    "NNASState",
     "sigma",
-    "nnas_forward",
-    "noise_update",
-    "ekf_update",
-    "eta_bound",
-    "stability_margin",
+    "nnas_params_size",
+    "nnas_state_size",
+    "nnas_params_view",
+    "nnas_state_view",
+    "nnas_channel_update",
+    "nnas_bank_update",
+    "nnas_bank_step",
+    "nnas_copy_channel",
 ]
 
 def tracking_q(m: int = 1, n: int = 1) -> tuple[float, ...]:
@@ -125,128 +140,6 @@ def sigma(x):
     Computed as ``tanh(x/2)`` (no overflow for large ``|x|``).
     """
     return np.tanh(0.5 * np.asarray(x, dtype=float))
-
-
-def nnas_forward(theta: np.ndarray, m_hist: np.ndarray, e_hist: np.ndarray):
-    """Network output and its gradient, seed eqs. (3.5), (3.6), (3.12).
-
-    .. math::
-        Z(k) = \\sum_{j=1}^m V_j M(k-j) + \\sum_{j=1}^n V_{m+j} e(k-j), \\quad
-        M(k) = W \\sigma(Z(k)),
-
-        H(k) = \\partial M / \\partial \\theta =
-        [\\sigma(Z),\\; W M(k-j) \\sigma'(Z),\\; W e(k-j) \\sigma'(Z)], \\quad
-        \\sigma' = (1 - \\sigma^2)/2
-
-    Parameters
-    ----------
-    theta : ndarray, shape (1+m+n,)
-        ``[W, V_1 .. V_m, V_{m+1} .. V_{m+n}]`` (3.9).
-    m_hist : ndarray, shape (m,)
-        ``[M(k-1), ..., M(k-m)]``.
-    e_hist : ndarray, shape (n,)
-        ``[e(k-1), ..., e(k-n)]``.
-
-    Returns
-    -------
-    M : float
-    z : float
-        ``Z(k)``.
-    H : ndarray, shape (1+m+n,)
-    """
-    w = float(theta[0])
-    delta = np.concatenate([m_hist, e_hist])  # δ(k) of (3.3)
-    z = float(theta[1:] @ delta)
-    s = math.tanh(0.5 * z)
-    ds = 0.5 * (1.0 - s * s)
-    H = np.empty(theta.shape[0])
-    H[0] = s
-    H[1:] = w * ds * delta
-    return w * s, z, H
-
-
-def noise_update(r_prev: float, e: float, k: int) -> float:
-    """Recursive innovation-variance estimate, seed eq. (3.11).
-
-    .. math:: R(k) = R(k-1) + \\frac{e(k)^2 - R(k-1)}{k}
-
-    ``k`` is the 1-based sample count since the start (so ``R(1) = e(1)^2``, as printed).
-    """
-    if k < 1:
-        raise ValueError(f"noise_update: sample count k must be >= 1, got {k}")
-    return r_prev + (e * e - r_prev) / k
-
-
-def ekf_update(theta: np.ndarray, P: np.ndarray, H: np.ndarray, e: float, R: float,
-               eta: float, Q: np.ndarray | float = 0.0):
-    """EKF weight update of the NNAS, seed eq. (3.10), with optional process noise.
-
-    .. math::
-        K = P H (H^T P H + R)^{-1}, \\quad
-        \\theta^+ = \\theta + \\eta K e, \\quad
-        P^+ = P - K H^T P + \\mathrm{diag}(Q)
-
-    ``P - K Hᵀ P`` is evaluated as ``P - (PH)(PH)ᵀ/S`` and symmetrised; ``Q = 0`` is the seed.
-    Inputs are not modified.
-
-    Parameters
-    ----------
-    theta, P, H : ndarray
-        Parameters (p,), covariance (p, p), gradient ∂M/∂θ (p,).
-    e : float
-        Innovation ``r - M``.
-    R : float
-        Noise variance used in the gain (already floored, > 0).
-    eta : float
-        Learning coefficient η.
-    Q : float or ndarray (p,)
-        Process noise added to the diagonal of P.
-
-    Returns
-    -------
-    theta_new, P_new : ndarray
-    hph : float
-        ``Hᵀ P H`` (for the η bound of (3.15)).
-    """
-    ph = P @ H
-    hph = float(H @ ph)
-    inv = 1.0 / (hph + R)
-    theta_new = theta + (eta * e * inv) * ph
-    P_new = P - np.outer(ph, ph * inv)
-    P_new = 0.5 * (P_new + P_new.T)
-    p = P_new.shape[0]
-    P_new.flat[:: p + 1] += Q
-    return theta_new, P_new, hph
-
-
-def eta_bound(H: np.ndarray, P: np.ndarray, R: float) -> float:
-    """Upper bound on the learning coefficient, seed eq. (3.14) (Theorem 2.1).
-
-    .. math:: 0 < \\eta < 2 + \\frac{2 R}{\\|H\\|^2 \\lambda_{max}(P)}
-
-    The seed prints ``‖H‖``; it must be squared for (3.14) to imply (3.15), since
-    ``HᵀPH ≤ ‖H‖² λmax(P)``. Returns +inf when ``H = 0``.
-    """
-    hh = float(H @ H)
-    if hh == 0.0:
-        return math.inf
-    lam = float(np.linalg.eigvalsh(P)[-1])
-    if lam <= 0.0:
-        return math.inf
-    return 2.0 + 2.0 * R / (hh * lam)
-
-
-def stability_margin(theta: np.ndarray, z: float, m: int) -> float:
-    """Theorem 2.2 diagnostic of the recurrent neuron, seed eqs. (3.25)-(3.26).
-
-    .. math:: \\left| W \\Delta \\sum_{j=1}^m V_j \\right|, \\quad
-              \\Delta = \\tfrac12 (1 - \\sigma^2(Z))
-
-    Below 1 the equilibrium of (3.23) is asymptotically stable. Evaluated at the current ``Z(k)``.
-    """
-    s = math.tanh(0.5 * z)
-    th = theta.tolist()
-    return abs(th[0] * 0.5 * (1.0 - s * s) * math.fsum(th[1:1 + m]))
 
 
 @dataclass(frozen=True)
@@ -366,56 +259,98 @@ class NNASStep:
 class NNASSnapshot:
     """Full, immutable state of an :class:`NNASBank` (for replays and campaigns)."""
 
-    channels: tuple  # per channel: tuple of floats (fast) or tuple of arrays (general)
+    channels: tuple  # per channel: (theta, P, R, k, m_hist, e_hist, M, sigma_z)
     last: tuple  # last (margin, eta_bound) per channel
     rejected: tuple
 
 
-class _General:
-    """State of a channel of arbitrary (m, n), numpy path."""
 
-    __slots__ = ("theta", "P", "R", "k", "m_hist", "e_hist", "Q", "M")
+# ====================================================================== named state and kernels
+class NNASParams(NamedTuple):
+    """Configuration of a bank, one row per channel (views of one flat float64 buffer,
+    :func:`nnas_params_view`); ``p_max = 1 + m_max + n_max``."""
 
-    def __init__(self, cfg: NNASConfig) -> None:
-        self.theta = cfg.theta_init()
-        self.P = cfg.P_init()
-        self.R = float(cfg.R0)
-        self.k = 0
-        self.m_hist = np.zeros(cfg.m)
-        self.e_hist = np.zeros(cfg.n)
-        self.Q = cfg.Q_init()
-        self.M = nnas_forward(self.theta, self.m_hist, self.e_hist)[0]
-
-    def state(self) -> tuple:
-        return (self.theta.copy(), self.P.copy(), self.R, self.k, self.m_hist.copy(), self.e_hist.copy())
-
-    def set_state(self, st: tuple) -> None:
-        self.theta, self.P = st[0].copy(), st[1].copy()
-        self.R, self.k = st[2], st[3]
-        self.m_hist, self.e_hist = st[4].copy(), st[5].copy()
-        self.M = nnas_forward(self.theta, self.m_hist, self.e_hist)[0]
+    m: np.ndarray                #: (nc,) past outputs fed back, (3.6) (whole numbers)
+    n: np.ndarray                #: (nc,) past errors fed back, (3.6)
+    eta: np.ndarray              #: (nc,) learning coefficient η, (3.10)
+    r_floor: np.ndarray          #: (nc,) floor of R in the gain (module docstring)
+    nonfinite_raise: np.ndarray  #: (nc,) 1.0: a non-finite sample is an error, 0.0: the channel is held
+    Q: np.ndarray                #: (nc, p_max) process noise added to the diagonal of P
 
 
-def _general_step(ch: _General, r: float, m: int, eta: float, r_floor: float):
-    """One sample on the numpy path; returns (M(k+1), e(k), margin, bound) or None if non-finite."""
-    M, z, H = nnas_forward(ch.theta, ch.m_hist, ch.e_hist)    # M(k), H(k) at θ(k-1)
-    e = r - M
-    k = ch.k + 1
-    R = noise_update(ch.R, e, k)
-    Rb = R if R > r_floor else r_floor
-    theta, P, _ = ekf_update(ch.theta, ch.P, H, e, Rb, eta, ch.Q)
-    if not math.isfinite(float(theta.sum()) + float(P.sum()) + R):
-        return None
-    m_hist = np.concatenate([[M], ch.m_hist[:-1]])
-    e_hist = np.concatenate([[e], ch.e_hist[:-1]])
-    M_next, z_next, _ = nnas_forward(theta, m_hist, e_hist)   # M(k+1), (3.22)
-    margin = stability_margin(theta, z_next, m)
-    bound = eta_bound(H, ch.P, Rb)
-    ch.theta, ch.P, ch.R, ch.k, ch.m_hist, ch.e_hist, ch.M = theta, P, R, k, m_hist, e_hist, M_next
-    return M_next, e, margin, bound
+class NNASState(NamedTuple):
+    """State of a bank, one row per channel (views of one flat float64 buffer, :func:`nnas_state_view`).
+
+    Channel ``i`` uses ``theta[i, :p]``, ``P[i, :p, :p]``, ``m_hist[i, :m]``, ``e_hist[i, :n]`` with its
+    own ``p = 1 + m + n``; the rest of a row is padding (banks of mixed (m, n)).
+    """
+
+    theta: np.ndarray      #: (nc, p_max) ``[W, V_1 .. V_{m+n}]`` (3.9)
+    P: np.ndarray          #: (nc, p_max, p_max) EKF covariance, symmetric (3.10)
+    R: np.ndarray          #: (nc,) innovation variance (3.11)
+    k: np.ndarray          #: (nc,) samples since the (re)start (whole numbers)
+    m_hist: np.ndarray     #: (nc, m_max) ``M(k-1) .. M(k-m)``
+    e_hist: np.ndarray     #: (nc, n_max) ``e(k-1) .. e(k-n)``
+    M: np.ndarray          #: (nc,) prediction ``M(k)`` for the coming sample (3.22)
+    sigma_z: np.ndarray    #: (nc,) ``σ(Z(k))`` of that prediction (3.4)
+    rejected: np.ndarray   #: (nc,) non-finite samples held so far
+    margin: np.ndarray     #: (nc,) last Theorem 2.2 margin (3.25) (NaN: not computed)
+    eta_bound: np.ndarray  #: (nc,) last right side of (3.14) (NaN: not computed)
+    work: np.ndarray       #: (3 p_max + p_max²,) scratch of one channel update (no meaning between calls)
 
 
-def _lam_max_sym3(a00, a01, a02, a11, a12, a22):
+def nnas_params_size(nc: int, m_max: int, n_max: int) -> int:
+    """Length of the flat buffer behind :class:`NNASParams`."""
+    return 5 * nc + nc * (1 + m_max + n_max)
+
+
+def nnas_state_size(nc: int, m_max: int, n_max: int) -> int:
+    """Length of the flat buffer behind :class:`NNASState`."""
+    p = 1 + m_max + n_max
+    return nc * (p + p * p + 7 + m_max + n_max) + 3 * p + p * p
+
+
+@kernel
+def nnas_params_view(buf, nc, m_max, n_max):
+    """:class:`NNASParams` of views of ``buf`` (length :func:`nnas_params_size`), fields in order."""
+    p = 1 + m_max + n_max
+    m = buf[0:nc]
+    n = buf[nc:2 * nc]
+    eta = buf[2 * nc:3 * nc]
+    r_floor = buf[3 * nc:4 * nc]
+    nonfinite_raise = buf[4 * nc:5 * nc]
+    Q = buf[5 * nc:5 * nc + nc * p].reshape((nc, p))
+    return NNASParams(m, n, eta, r_floor, nonfinite_raise, Q)
+
+
+@kernel
+def nnas_state_view(buf, nc, m_max, n_max):
+    """:class:`NNASState` of views of ``buf`` (length :func:`nnas_state_size`), fields in order."""
+    p = 1 + m_max + n_max
+    o = 0
+    theta = buf[o:o + nc * p].reshape((nc, p))
+    o += nc * p
+    P = buf[o:o + nc * p * p].reshape((nc, p, p))
+    o += nc * p * p
+    R = buf[o:o + nc]
+    k = buf[o + nc:o + 2 * nc]
+    o += 2 * nc
+    m_hist = buf[o:o + nc * m_max].reshape((nc, m_max))
+    o += nc * m_max
+    e_hist = buf[o:o + nc * n_max].reshape((nc, n_max))
+    o += nc * n_max
+    M = buf[o:o + nc]
+    sigma_z = buf[o + nc:o + 2 * nc]
+    rejected = buf[o + 2 * nc:o + 3 * nc]
+    margin = buf[o + 3 * nc:o + 4 * nc]
+    eta_bound = buf[o + 4 * nc:o + 5 * nc]
+    o += 5 * nc
+    work = buf[o:o + 3 * p + p * p]
+    return NNASState(theta, P, R, k, m_hist, e_hist, M, sigma_z, rejected, margin, eta_bound, work)
+
+
+@kernel
+def lam_max_sym3(a00, a01, a02, a11, a12, a22):
     """Largest eigenvalue of a symmetric 3x3 matrix (closed form, trigonometric)."""
     p1 = a01 * a01 + a02 * a02 + a12 * a12
     q = (a00 + a11 + a22) / 3.0
@@ -436,98 +371,226 @@ def _lam_max_sym3(a00, a01, a02, a11, a12, a22):
     return q + 2.0 * p * math.cos(phi)
 
 
-def _fast_step(st: list, r: float, eta: float, r_floor: float):
-    """One sample for m = n = 1, plain floats. ``st`` is the bank's own state list (updated).
+@kernel
+def _lam_max(P, p):
+    """λmax of the symmetric ``P[:p, :p]``: closed form for p = 3, LAPACK ``eigvalsh`` otherwise."""
+    if p == 3:
+        return lam_max_sym3(P[0, 0], P[0, 1], P[0, 2], P[1, 1], P[1, 2], P[2, 2])
+    a = np.empty((p, p))
+    for i in range(p):
+        for j in range(p):
+            a[i, j] = P[i, j]
+    return np.linalg.eigvalsh(a)[p - 1]
 
-    st = [w, v1, v2, p00, p01, p02, p11, p12, p22, R, k, M(k-1), e(k-1), q0, q1, q2, M(k), σ(Z(k))]
-    Same equations as :func:`nnas_forward`, :func:`noise_update`, :func:`ekf_update`,
-    :func:`eta_bound`, :func:`stability_margin`.
+
+@kernel
+def nnas_channel_update(par, st, i, r, diag):
+    r"""One sample ``r(k)`` (finite) on channel ``i``; returns False (state untouched) when the result is
+    not finite, else True with the state advanced (``st.M[i]`` = M(k+1), ``st.e_hist[i, 0]`` = e(k)).
+
+    With θ(k-1), the stored prediction ``M(k) = W σ(Z(k))`` (3.5)/(3.6) and ``σ(Z(k))`` (3.4):
+
+    1. ``e = r - M(k)``; ``H = [σ, W σ' M(k-j), W σ' e(k-j)]`` (3.12), ``σ' = (1 - σ²)/2``;
+    2. ``R(k) = R(k-1) + (e² - R(k-1))/k`` (3.11), ``R̄ = max(R, r_floor)``;
+    3. ``a = P H``, ``K = a/(Hᵀa + R̄)``, ``θ += η K e``, ``P ← P - a aᵀ/(Hᵀa + R̄) + diag(Q)`` (3.10),
+       on the upper triangle and mirrored;
+    4. histories shifted, ``M(k+1) = W σ(Σ V_j M(k-j+1) + Σ V_{m+j} e(k-j+1))`` (3.22).
+
+    With ``diag`` the Theorem 2.2 margin ``|W Δ Σ_{j≤m} V_j|`` at Z(k+1) (3.25) and the η bound
+    ``2 + 2R̄/(‖H‖² λmax(P))`` (3.14, P before the update; +inf when H = 0) go to ``st.margin[i]``,
+    ``st.eta_bound[i]``; without, both become NaN.
     """
-    w, v1, v2, p00, p01, p02, p11, p12, p22, R, k, mp, ep, q0, q1, q2, Mc, sc = st
+    m = int(par.m[i])
+    n = int(par.n[i])
+    p = 1 + m + n
+    th = st.theta[i]
+    P = st.P[i]
+    mh = st.m_hist[i]
+    eh = st.e_hist[i]
+    wk = st.work
+    Mc = st.M[i]
+    sc = st.sigma_z[i]
     e = r - Mc
-    ds = 0.5 * (1.0 - sc * sc)
-    wds = w * ds
-    h0 = sc                                    # (3.12) at θ(k-1)
-    h1 = wds * mp
-    h2 = wds * ep
-    k += 1
-    R = R + (e * e - R) / k                    # (3.11)
+    wds = th[0] * (0.5 * (1.0 - sc * sc))
+    wk[0] = sc                                  # H (3.12) at θ(k-1): wk[0:p]
+    for j in range(m):
+        wk[1 + j] = wds * mh[j]
+    for j in range(n):
+        wk[1 + m + j] = wds * eh[j]
+    k = st.k[i] + 1.0
+    R = st.R[i]
+    R = R + (e * e - R) / k                     # (3.11)
+    r_floor = par.r_floor[i]
     Rb = R if R > r_floor else r_floor
-    a0 = p00 * h0 + p01 * h1 + p02 * h2        # P H
-    a1 = p01 * h0 + p11 * h1 + p12 * h2
-    a2 = p02 * h0 + p12 * h1 + p22 * h2
-    hph = h0 * a0 + h1 * a1 + h2 * a2
+    for a in range(p):                          # P H: wk[p:2p]
+        acc = P[a, 0] * wk[0]
+        for b in range(1, p):
+            acc += P[a, b] * wk[b]
+        wk[p + a] = acc
+    hph = wk[0] * wk[p]
+    for a in range(1, p):
+        hph += wk[a] * wk[p + a]
     inv = 1.0 / (hph + Rb)
-    g = eta * e * inv                          # (3.10)
-    nw = w + g * a0
-    nv1 = v1 + g * a1
-    nv2 = v2 + g * a2
-    b0 = a0 * inv
-    b1 = a1 * inv
-    b2 = a2 * inv
-    n00 = p00 - a0 * b0 + q0
-    n01 = p01 - a0 * b1
-    n02 = p02 - a0 * b2
-    n11 = p11 - a1 * b1 + q1
-    n12 = p12 - a1 * b2
-    n22 = p22 - a2 * b2 + q2
-    z = nv1 * Mc + nv2 * e                     # (3.6) for k+1
-    s = math.tanh(0.5 * z)                     # (3.4)
-    Mn = nw * s                                # (3.22)
-    if not math.isfinite(Mn + nw + nv1 + nv2 + n00 + n01 + n02 + n11 + n12 + n22 + R):
-        return None
-    margin = abs(nw * 0.5 * (1.0 - s * s) * nv1)   # Theorem 2.2, (3.25)
-    hh = h0 * h0 + h1 * h1 + h2 * h2
-    if hh == 0.0:
+    g = par.eta[i] * e * inv                    # (3.10)
+    for a in range(p):                          # θ(k): wk[2p:3p]
+        wk[2 * p + a] = th[a] + g * wk[p + a]
+    q = par.Q[i]
+    o = 3 * p                                   # P(k), upper triangle: wk[3p + a p + b], b >= a
+    for a in range(p):
+        for b in range(a, p):
+            v = P[a, b] - wk[p + a] * (wk[p + b] * inv)
+            if a == b:
+                v = v + q[a]
+            wk[o + a * p + b] = v
+    z = wk[2 * p + 1] * Mc                      # (3.6) for k+1: histories shifted by one
+    for j in range(1, m):
+        z += wk[2 * p + 1 + j] * mh[j - 1]
+    z += wk[2 * p + 1 + m] * e
+    for j in range(1, n):
+        z += wk[2 * p + 1 + m + j] * eh[j - 1]
+    s = math.tanh(0.5 * z)                      # (3.4)
+    Mn = wk[2 * p] * s                          # (3.22)
+    chk = Mn
+    for a in range(p):
+        chk += wk[2 * p + a]
+    for a in range(p):
+        for b in range(a, p):
+            chk += wk[o + a * p + b]
+    chk += R
+    if not math.isfinite(chk):
+        return False
+    if diag:
+        vs = wk[2 * p + 1]
+        for j in range(1, m):
+            vs += wk[2 * p + 1 + j]
+        st.margin[i] = abs(wk[2 * p] * 0.5 * (1.0 - s * s) * vs)   # Theorem 2.2, (3.25)
+        hh = wk[0] * wk[0]
+        for a in range(1, p):
+            hh += wk[a] * wk[a]
         bound = math.inf
+        if hh != 0.0:
+            lam = _lam_max(P, p)
+            if lam > 0.0:
+                bound = 2.0 + 2.0 * Rb / (hh * lam)                  # (3.14)
+        st.eta_bound[i] = bound
     else:
-        lam = _lam_max_sym3(p00, p01, p02, p11, p12, p22)
-        bound = 2.0 + 2.0 * Rb / (hh * lam) if lam > 0.0 else math.inf   # (3.14)
-    st[:13] = (nw, nv1, nv2, n00, n01, n02, n11, n12, n22, R, k, Mc, e)
-    st[16] = Mn
-    st[17] = s
-    return Mn, e, margin, bound
+        st.margin[i] = math.nan
+        st.eta_bound[i] = math.nan
+    for a in range(p):
+        th[a] = wk[2 * p + a]
+        for b in range(a, p):
+            v = wk[o + a * p + b]
+            P[a, b] = v
+            P[b, a] = v
+    st.R[i] = R
+    st.k[i] = k
+    for j in range(m - 1, 0, -1):
+        mh[j] = mh[j - 1]
+    mh[0] = Mc
+    for j in range(n - 1, 0, -1):
+        eh[j] = eh[j - 1]
+    eh[0] = e
+    st.M[i] = Mn
+    st.sigma_z[i] = s
+    return True
 
 
-def _fast_update(st: list, r: float, eta: float, r_floor: float):
-    """:func:`_fast_step` without the diagnostics (Theorem 2.2 margin, η bound): returns M(k+1) or None.
+@kernel
+def nnas_bank_update(par, st, r, est_out):
+    """One sample per channel, estimates only (no margin/η bound: both become NaN): ``est_out[i]`` =
+    M(k+1) (:func:`nnas_channel_update`), or on a non-finite residual or result the held ``M(k)`` with
+    ``st.rejected[i] += 1`` (state otherwise untouched).
 
-    The state update is the same arithmetic in the same order as :func:`_fast_step` (bit-identical,
-    tested); it skips the closed-form eigenvalue, which is about a third of the cost.
+    Returns 0, or ``i + 1`` when channel ``i`` is configured to raise and got a non-finite sample
+    (channels before ``i`` are updated, ``i`` and after are not).
     """
-    w, v1, v2, p00, p01, p02, p11, p12, p22, R, k, mp, ep, q0, q1, q2, Mc, sc = st
-    e = r - Mc
-    wds = w * (0.5 * (1.0 - sc * sc))
-    h1 = wds * mp                              # (3.12) at θ(k-1), h0 = σ(Z(k)) = sc
-    h2 = wds * ep
-    k += 1
-    R = R + (e * e - R) / k                    # (3.11)
-    Rb = R if R > r_floor else r_floor
-    a0 = p00 * sc + p01 * h1 + p02 * h2        # P H
-    a1 = p01 * sc + p11 * h1 + p12 * h2
-    a2 = p02 * sc + p12 * h1 + p22 * h2
-    inv = 1.0 / ((sc * a0 + h1 * a1 + h2 * a2) + Rb)
-    g = eta * e * inv                          # (3.10)
-    nw = w + g * a0
-    nv1 = v1 + g * a1
-    nv2 = v2 + g * a2
-    b0 = a0 * inv
-    b1 = a1 * inv
-    b2 = a2 * inv
-    n00 = p00 - a0 * b0 + q0
-    n01 = p01 - a0 * b1
-    n02 = p02 - a0 * b2
-    n11 = p11 - a1 * b1 + q1
-    n12 = p12 - a1 * b2
-    n22 = p22 - a2 * b2 + q2
-    s = math.tanh(0.5 * (nv1 * Mc + nv2 * e))  # (3.6), (3.4) for k+1
-    Mn = nw * s                                # (3.22)
-    if not math.isfinite(Mn + nw + nv1 + nv2 + n00 + n01 + n02 + n11 + n12 + n22 + R):
-        return None
-    st[:13] = (nw, nv1, nv2, n00, n01, n02, n11, n12, n22, R, k, Mc, e)
-    st[16] = Mn
-    st[17] = s
-    return Mn
+    for i in range(r.shape[0]):
+        ri = r[i]
+        ok = False
+        if math.isfinite(ri):
+            ok = nnas_channel_update(par, st, i, ri, False)
+        if not ok:
+            if par.nonfinite_raise[i] != 0.0:
+                return i + 1
+            st.rejected[i] += 1.0
+            st.margin[i] = math.nan
+            st.eta_bound[i] = math.nan
+        est_out[i] = st.M[i]
+    return 0
+
+
+@kernel
+def nnas_bank_step(par, st, r, est_out, inn_out, valid_out):
+    """:func:`nnas_bank_update` with the diagnostics: ``inn_out`` = e(k) (NaN on a held channel),
+    ``valid_out`` 1.0/0.0, and ``st.margin``/``st.eta_bound`` of this sample (a held channel keeps its
+    last ones). Same return code."""
+    for i in range(r.shape[0]):
+        ri = r[i]
+        ok = False
+        if math.isfinite(ri):
+            ok = nnas_channel_update(par, st, i, ri, True)
+        if ok:
+            inn_out[i] = st.e_hist[i, 0]
+            valid_out[i] = 1.0
+        else:
+            if par.nonfinite_raise[i] != 0.0:
+                return i + 1
+            st.rejected[i] += 1.0
+            inn_out[i] = math.nan
+            valid_out[i] = 0.0
+        est_out[i] = st.M[i]
+    return 0
+
+
+@kernel
+def nnas_copy_channel(dst, src, i):
+    """Channel ``i`` of ``src`` into ``dst`` (θ, P, R, k, histories, prediction; not the rejected
+    counter nor the diagnostics): a restart from a kept initial state."""
+    for a in range(dst.theta.shape[1]):
+        dst.theta[i, a] = src.theta[i, a]
+        for b in range(dst.theta.shape[1]):
+            dst.P[i, a, b] = src.P[i, a, b]
+    dst.R[i] = src.R[i]
+    dst.k[i] = src.k[i]
+    for j in range(dst.m_hist.shape[1]):
+        dst.m_hist[i, j] = src.m_hist[i, j]
+    for j in range(dst.e_hist.shape[1]):
+        dst.e_hist[i, j] = src.e_hist[i, j]
+    dst.M[i] = src.M[i]
+    dst.sigma_z[i] = src.sigma_z[i]
+
+
+@kernel
+def nnas_bank_update_flat(pbuf, sbuf, nc, m_max, n_max, r, est_out):
+    """:func:`nnas_bank_update` on flat buffers (one array each across the Python boundary)."""
+    return nnas_bank_update(nnas_params_view(pbuf, nc, m_max, n_max), nnas_state_view(sbuf, nc, m_max, n_max),
+                            r, est_out)
+
+
+@kernel
+def nnas_bank_step_flat(pbuf, sbuf, nc, m_max, n_max, r, est_out, inn_out, valid_out):
+    """:func:`nnas_bank_step` on flat buffers."""
+    return nnas_bank_step(nnas_params_view(pbuf, nc, m_max, n_max), nnas_state_view(sbuf, nc, m_max, n_max),
+                          r, est_out, inn_out, valid_out)
+
+
+# ====================================================================== the Python shell
+def _init_channel(cfg: NNASConfig, st: NNASState, i: int) -> None:
+    """Channel ``i`` of ``st`` at ``cfg``'s initial state (zero histories: Z(1) = 0, M(1) = W σ(0) = 0)."""
+    p = cfg.size
+    st.theta[i] = 0.0
+    st.theta[i, :p] = cfg.theta_init()
+    st.P[i] = 0.0
+    st.P[i, :p, :p] = cfg.P_init()
+    st.R[i] = float(cfg.R0)
+    st.k[i] = 0.0
+    st.m_hist[i] = 0.0
+    st.e_hist[i] = 0.0
+    st.M[i] = 0.0
+    st.sigma_z[i] = 0.0
+    st.rejected[i] = 0.0
+    st.margin[i] = math.nan
+    st.eta_bound[i] = math.nan
 
 
 class NNASBank:
@@ -538,110 +601,148 @@ class NNASBank:
     configs : sequence of NNASConfig
         One per channel, in the order of the residual vector.
     force_general : bool
-        Use the numpy path even for m = n = 1 (for the equivalence test).
+        Accepted for compatibility; there is one implementation for every (m, n).
+    engine : {"compiled", "python"}
+        Run the kernels compiled (default) or as their uncompiled twins (nothing is compiled).
 
     Notes
     -----
     ``step(residual)`` consumes one sample ``r(k)`` (measured minus model-predicted, channel units,
-    see the module docstring for the sign convention) and returns an :class:`NNASStep`.
+    see the module docstring for the sign convention) and returns an :class:`NNASStep`. The state
+    lives in two flat buffers, :attr:`params_buffer` and :attr:`state_buffer`, read through the named
+    views :attr:`params` (:class:`NNASParams`) and :attr:`state` (:class:`NNASState`);
+    :attr:`dims` = ``(nc, m_max, n_max)`` rebuilds those views on a copy of the buffers.
     """
 
-    def __init__(self, configs: Sequence[NNASConfig], *, force_general: bool = False) -> None:
+    def __init__(self, configs: Sequence[NNASConfig], *, force_general: bool = False,
+                 engine: str = "compiled") -> None:
         configs = tuple(configs)
         if not configs:
             raise ValueError("NNASBank needs at least one NNASConfig")
         for c in configs:
             if not isinstance(c, NNASConfig):
                 raise TypeError(f"NNASBank expects NNASConfig items, got {type(c).__name__}")
+        if engine not in ("compiled", "python"):
+            raise ValueError(f"NNASBank: engine must be 'compiled' or 'python', got {engine!r}")
         self.configs = configs
-        self.n_channels = len(configs)
-        self._fast = tuple((c.m == 1 and c.n == 1 and not force_general) for c in configs)
-        self._eta = tuple(float(c.eta) for c in configs)
-        self._floor = tuple(float(c.r_floor) for c in configs)
-        self._raise = tuple(c.nonfinite == "raise" for c in configs)
+        self.n_channels = nc = len(configs)
+        self.engine = engine
+        m_max = max(int(c.m) for c in configs)
+        n_max = max(int(c.n) for c in configs)
+        self.dims = (nc, m_max, n_max)
+        self._eta = np.array([float(c.eta) for c in configs])
+        self.params_buffer = np.zeros(nnas_params_size(*self.dims))
+        self.state_buffer = np.zeros(nnas_state_size(*self.dims))
+        self.params = jit.python(nnas_params_view)(self.params_buffer, *self.dims)
+        self.state = jit.python(nnas_state_view)(self.state_buffer, *self.dims)
+        par = self.params
+        for i, c in enumerate(configs):
+            par.m[i], par.n[i] = float(c.m), float(c.n)
+            par.eta[i], par.r_floor[i] = float(c.eta), float(c.r_floor)
+            par.nonfinite_raise[i] = 1.0 if c.nonfinite == "raise" else 0.0
+            par.Q[i, :c.size] = c.Q_init()
+        if engine == "compiled":
+            self._update, self._step = nnas_bank_update_flat, nnas_bank_step_flat
+        else:
+            self._update = jit.python(nnas_bank_update)
+            self._step = jit.python(nnas_bank_step)
+        self._est = np.zeros(nc)
+        self._inn = np.zeros(nc)
+        self._val = np.zeros(nc)
         self.reset()
+
+    def _run(self, diag: bool, r: np.ndarray) -> int:
+        if self.engine == "compiled":
+            if diag:
+                return self._step(self.params_buffer, self.state_buffer, *self.dims, r, self._est, self._inn,
+                                  self._val)
+            return self._update(self.params_buffer, self.state_buffer, *self.dims, r, self._est)
+        if diag:
+            return self._step(self.params, self.state, r, self._est, self._inn, self._val)
+        return self._update(self.params, self.state, r, self._est)
 
     # ------------------------------------------------------------------ state
     def reset(self) -> None:
         """Return every channel to its configured initial state."""
-        self._ch: list = []
-        for c, fast in zip(self.configs, self._fast):
-            if fast:
-                th, P, q = c.theta_init(), c.P_init(), c.Q_init()
-                self._ch.append([float(th[0]), float(th[1]), float(th[2]),
-                                 float(P[0, 0]), float(P[0, 1]), float(P[0, 2]),
-                                 float(P[1, 1]), float(P[1, 2]), float(P[2, 2]),
-                                 float(c.R0), 0, 0.0, 0.0,
-                                 float(q[0]), float(q[1]), float(q[2]), 0.0, 0.0])
-            else:
-                self._ch.append(_General(c))
-        self._last = [(math.nan, math.nan) for _ in self.configs]
-        self._rejected = [0] * self.n_channels
+        for i, c in enumerate(self.configs):
+            _init_channel(c, self.state, i)
 
     def reset_channel(self, i: int) -> None:
         """Return one channel to its initial state (e.g. after a redundant actuator was switched in)."""
         if not (isinstance(i, (int, np.integer)) and 0 <= i < self.n_channels):
             raise ValueError(f"reset_channel: channel index must be in 0..{self.n_channels - 1}, got {i!r}")
-        fresh = NNASBank([self.configs[i]], force_general=not self._fast[i])
-        self._ch[i] = fresh._ch[0]
-        self._last[i] = fresh._last[0]
-        self._rejected[i] = 0
+        _init_channel(self.configs[i], self.state, int(i))
 
     def snapshot(self) -> NNASSnapshot:
-        """Immutable copy of the full state (θ, P, R, k, histories, diagnostics)."""
-        chans = tuple(tuple(st) if fast else st.state() for st, fast in zip(self._ch, self._fast))
-        return NNASSnapshot(chans, tuple(self._last), tuple(self._rejected))
+        """Immutable copy of the full state (θ, P, R, k, histories, prediction, diagnostics).
+
+        ``channels[i]`` = ``(theta, P, R, k, m_hist, e_hist, M, sigma_z)`` of channel ``i`` (its own
+        sizes; arrays are copies), ``last[i]`` = ``(margin, eta_bound)``, ``rejected[i]`` an int.
+        """
+        st = self.state
+        chans = []
+        for i, c in enumerate(self.configs):
+            p, m, n = c.size, int(c.m), int(c.n)
+            chans.append((st.theta[i, :p].copy(), st.P[i, :p, :p].copy(), float(st.R[i]), int(st.k[i]),
+                          st.m_hist[i, :m].copy(), st.e_hist[i, :n].copy(), float(st.M[i]),
+                          float(st.sigma_z[i])))
+        last = tuple((float(a), float(b)) for a, b in zip(st.margin, st.eta_bound))
+        return NNASSnapshot(tuple(chans), last, tuple(int(v) for v in st.rejected))
 
     def restore(self, snap: NNASSnapshot) -> None:
         """Restore a state taken by :meth:`snapshot` from a bank of the same configuration."""
-        if not isinstance(snap, NNASSnapshot) or len(snap.channels) != self.n_channels:
+        if not isinstance(snap, NNASSnapshot) or len(snap.channels) != self.n_channels \
+                or len(snap.last) != self.n_channels or len(snap.rejected) != self.n_channels:
             raise ValueError("restore: snapshot does not come from a bank of this configuration")
-        for i, (st, fast) in enumerate(zip(snap.channels, self._fast)):
-            if fast:
-                if len(st) != 18:
-                    raise ValueError("restore: snapshot channel layout does not match this bank")
-                self._ch[i] = list(st)
-            else:
-                if len(st) != 6 or st[0].shape != (self.configs[i].size,):
-                    raise ValueError("restore: snapshot channel layout does not match this bank")
-                self._ch[i].set_state(st)
-        self._last = list(snap.last)
-        self._rejected = list(snap.rejected)
+        for ch, c in zip(snap.channels, self.configs):
+            if len(ch) != 8 or np.shape(ch[0]) != (c.size,) or np.shape(ch[4]) != (c.m,) \
+                    or np.shape(ch[5]) != (c.n,):
+                raise ValueError("restore: snapshot channel layout does not match this bank")
+        st = self.state
+        for i, (ch, c) in enumerate(zip(snap.channels, self.configs)):
+            p, m, n = c.size, int(c.m), int(c.n)
+            th, P, R, k, mh, eh, M, s = ch
+            st.theta[i, :p] = th
+            st.P[i, :p, :p] = P
+            st.R[i], st.k[i] = R, float(k)
+            st.m_hist[i, :m] = mh
+            st.e_hist[i, :n] = eh
+            st.M[i], st.sigma_z[i] = M, s
+            st.margin[i], st.eta_bound[i] = snap.last[i]
+            st.rejected[i] = float(snap.rejected[i])
 
     @property
     def estimate(self) -> np.ndarray:
         """Current fault estimate ``M`` per channel (the last step's output)."""
-        return np.array([st[16] if fast else float(st.M)
-                         for st, fast in zip(self._ch, self._fast)])
+        return self.state.M.copy()
 
     @property
     def theta(self) -> list[np.ndarray]:
         """Current parameters θ per channel (copies)."""
-        return [np.array(st[:3]) if fast else st.theta.copy() for st, fast in zip(self._ch, self._fast)]
+        return [self.state.theta[i, :c.size].copy() for i, c in enumerate(self.configs)]
 
     @property
     def P(self) -> list[np.ndarray]:
         """Current covariance per channel (copies)."""
-        out = []
-        for st, fast in zip(self._ch, self._fast):
-            if fast:
-                a00, a01, a02, a11, a12, a22 = st[3:9]
-                out.append(np.array([[a00, a01, a02], [a01, a11, a12], [a02, a12, a22]]))
-            else:
-                out.append(st.P.copy())
-        return out
+        return [self.state.P[i, :c.size, :c.size].copy() for i, c in enumerate(self.configs)]
 
     @property
     def R(self) -> np.ndarray:
         """Current noise-variance estimate (3.11) per channel."""
-        return np.array([st[9] if fast else st.R for st, fast in zip(self._ch, self._fast)])
+        return self.state.R.copy()
 
     @property
     def rejected(self) -> tuple[int, ...]:
         """Number of non-finite samples rejected (held) per channel."""
-        return tuple(self._rejected)
+        return tuple(int(v) for v in self.state.rejected)
 
     # ------------------------------------------------------------------ step
+    def _residual(self, residual, who: str) -> np.ndarray:
+        r = np.array(residual, dtype=float).reshape(-1)
+        if r.shape[0] != self.n_channels:
+            raise ValueError(f"NNASBank.{who}: expected {self.n_channels} residuals, got {r.shape[0]}")
+        return r
+
     def step(self, residual) -> NNASStep:
         """Consume one residual sample per channel and return the estimates and diagnostics.
 
@@ -650,43 +751,15 @@ class NNASBank:
         residual : array_like, shape (n_channels,)
             ``r(k)``, measured minus model-predicted, channel units.
         """
-        rs = np.asarray(residual, dtype=float).reshape(-1).tolist()
-        nc = self.n_channels
-        if len(rs) != nc:
-            raise ValueError(f"NNASBank.step: expected {nc} residuals, got {len(rs)}")
-        est = [0.0] * nc
-        inn = [0.0] * nc
-        mar = [0.0] * nc
-        bnd = [0.0] * nc
-        val = [True] * nc
-        ch, fastl, etal, fl = self._ch, self._fast, self._eta, self._floor
-        isfinite = math.isfinite
-        for i in range(nc):
-            r = rs[i]
-            out = None
-            if isfinite(r):
-                if fastl[i]:
-                    out = _fast_step(ch[i], r, etal[i], fl[i])
-                else:
-                    out = _general_step(ch[i], r, self.configs[i].m, etal[i], fl[i])
-            if out is None:
-                if self._raise[i]:
-                    raise ValueError(f"NNASBank.step: non-finite residual or state on channel {i} "
-                                     f"(residual {r!r})")
-                self._rejected[i] += 1
-                st = ch[i]
-                est[i] = st[16] if fastl[i] else float(st.M)
-                inn[i] = math.nan
-                mar[i], bnd[i] = self._last[i]
-                val[i] = False
-            else:
-                est[i], inn[i], mar[i], bnd[i] = out
-                self._last[i] = (out[2], out[3])
-        bnd_a = np.array(bnd)
-        mar_a = np.array(mar)
-        eta_a = np.array(etal)
-        return NNASStep(np.array(est), np.array(inn), mar_a, bnd_a,
-                        (eta_a > 0.0) & (eta_a < bnd_a), mar_a < 1.0, np.array(val))
+        r = self._residual(residual, "step")
+        err = self._run(True, r)
+        if err:
+            raise ValueError(f"NNASBank.step: non-finite residual or state on channel {err - 1} "
+                             f"(residual {float(r[err - 1])!r})")
+        st = self.state
+        mar, bnd = st.margin.copy(), st.eta_bound.copy()
+        return NNASStep(self._est.copy(), self._inn.copy(), mar, bnd,
+                        (self._eta > 0.0) & (self._eta < bnd), mar < 1.0, self._val != 0.0)
 
     def step_estimates(self, residual) -> list[float]:
         """Fast path of :meth:`step` for a caller that needs only the estimates ``M(k+1)``.
@@ -694,46 +767,24 @@ class NNASBank:
         Same state update as :meth:`step` (bit-identical θ, P, R, histories and estimates, tested),
         same handling of non-finite samples (hold or raise, ``rejected`` counts), but no NNASStep
         arrays and no diagnostics: the Theorem 2.2 margin and the η bound (3.14) of this sample are
-        not computed (the last ones stored become NaN, "not computed"). m = n = 1 channels run on
-        plain floats; others on the numpy path.
+        not computed (the last ones stored become NaN, "not computed").
 
         Parameters
         ----------
         residual : sequence of float, length n_channels
-            ``r(k)`` per channel (a list is cheapest; an ndarray is accepted).
+            ``r(k)`` per channel (a list or an ndarray).
 
         Returns
         -------
         list of float
             ``M(k+1)`` per channel (a new list).
         """
-        rs = residual.tolist() if isinstance(residual, np.ndarray) else list(residual)
-        nc = self.n_channels
-        if len(rs) != nc:
-            raise ValueError(f"NNASBank.step_estimates: expected {nc} residuals, got {len(rs)}")
-        ch, fastl, etal, fl = self._ch, self._fast, self._eta, self._floor
-        isfinite = math.isfinite
-        est = [0.0] * nc
-        nan2 = (math.nan, math.nan)
-        for i in range(nc):
-            r = rs[i]
-            out = None
-            if isfinite(r):
-                if fastl[i]:
-                    out = _fast_update(ch[i], r, etal[i], fl[i])
-                else:
-                    o = _general_step(ch[i], r, self.configs[i].m, etal[i], fl[i])
-                    out = None if o is None else o[0]
-            if out is None:
-                if self._raise[i]:
-                    raise ValueError(f"NNASBank.step_estimates: non-finite residual or state on channel {i} "
-                                     f"(residual {r!r})")
-                self._rejected[i] += 1
-                st = ch[i]
-                out = st[16] if fastl[i] else float(st.M)
-            est[i] = out
-            self._last[i] = nan2
-        return est
+        r = self._residual(residual, "step_estimates")
+        err = self._run(False, r)
+        if err:
+            raise ValueError(f"NNASBank.step_estimates: non-finite residual or state on channel {err - 1} "
+                             f"(residual {float(r[err - 1])!r})")
+        return self._est.tolist()
 
     def run(self, residuals) -> dict[str, np.ndarray]:
         """Step through a (N, n_channels) residual array; returns stacked NNASStep fields."""

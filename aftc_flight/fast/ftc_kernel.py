@@ -11,10 +11,11 @@ Python class is the reference; equivalence to rounding on recorded JSBSim inputs
    ``Pf[PF_COMP_AFTER]``, step 8 of the reference), synchronized filtering of the prediction when the
    angular accelerations are a filtered gyro derivative, and the remaining fault ρ against the nominal
    (uncompensated) actuator model;
-3. NNAS (3.3)–(3.26) on r (:func:`.fdi_kernel.nnas_bank_step`), first-order detection filters of M
-   and ρ, detector (:func:`.fdi_kernel.detector_step`);
+3. NNAS (3.3)–(3.26) on r (:func:`aftc_flight.core.nnas.nnas_bank_update`), first-order detection
+   filters of M and ρ, detector (:func:`aftc_flight.core.detection.detector_step`);
 4. surface monitor (step 6 of the reference), gain monitor (step 7), alarm bookkeeping;
-5. fault analyzer, seed Algorithm 1 (:func:`.fdi_kernel.analyzer_step`) with the reconfiguration;
+5. fault analyzer, seed Algorithm 1 (:func:`aftc_flight.core.analyzer.analyzer_step`) with the
+   reconfiguration;
 6. compensation (4.29) with the actuator lead, the ganged allocation (4.23) or the reconfigured
    allocator, both actuator models, the airspeed loop.
 
@@ -43,63 +44,63 @@ Parameter array ``Pf`` (:data:`N_PF`, read only)
 ``PF_TPINV``       14      T⁺ (3×6, row-major)
 ``PF_SURF_CH``     32      channel of each surface (6; −1 = none)
 ``PF_T``           38      ganging T (6×3, row-major)
-``PF_NNAS``        56      NNAS bank parameters (9, :mod:`.fdi_kernel`)
-``PF_DET``         65      detector of M (9)
-``PF_GDET``        74      gain detector (9)
-``PF_SDET``        83      surface detector (18)
-``PF_AN``          101     fault analyzer (4)
-``PF_SYNC``        105     sync filter coefficients (6)
-``PF_SACT_LEN``    111     length of one actuator-model state
-``PF_COMP_AFTER``  112     1.0: ``FDISettings.compensate_after_declaration`` (step 8 of the reference)
-``PF_UNUSED``      113     not used (kept so the layout does not move)
-``PF_U_HOLD``      114     command of a declared surface: its trim (6, step 9 of the reference)
-``PF_READMIT_N``   120     frames in band that re-admit a declared surface (0: never, last command frozen)
-``PF_READMIT_RAD`` 121     band of the filtered position residual for re-admission (rad)
-``PF_READMIT_MAX`` 122     re-admissions allowed per surface
-``PF_STALE_N``     123     frames a stale gyro sample keeps its channels' updates held (0: off, step 10)
-``PF_DLY_ROWS``    124     rows of the delay identification (delay_max_s/dt + 1; 0: off, step 11)
-``PF_DLY_W``       125     its forgetting factor w = 1 - dt/delay_window_s
-``PF_DLY_RATIO``   126     ``delay_ratio``
-``PF_DLY_MIN_MS``  127     (delay_min_rate_radps · dt)²
-``PF_DLY_PERS``    128     frames a delay must be accepted in a row before it takes effect
-``PF_ACT``         129     actuator-model parameters (``N_PACT(6)`` = 19, :mod:`.ndi_kernel`)
+``PF_NNAS``        56      NNAS bank parameters (``N_PNNAS`` = 24: :class:`aftc_flight.core.nnas.NNASParams`)
+``PF_DET``         80      detector of M (9)
+``PF_GDET``        89      gain detector (9)
+``PF_SDET``        98      surface detector (18)
+``PF_AN``          116     fault analyzer (4)
+``PF_SYNC``        120     sync filter coefficients (6)
+``PF_SACT_LEN``    126     length of one actuator-model state
+``PF_COMP_AFTER``  127     1.0: ``FDISettings.compensate_after_declaration`` (step 8 of the reference)
+``PF_UNUSED``      128     not used (kept so the layout does not move)
+``PF_U_HOLD``      129     command of a declared surface: its trim (6, step 9 of the reference)
+``PF_READMIT_N``   135     frames in band that re-admit a declared surface (0: never, last command frozen)
+``PF_READMIT_RAD`` 136     band of the filtered position residual for re-admission (rad)
+``PF_READMIT_MAX`` 137     re-admissions allowed per surface
+``PF_STALE_N``     138     frames a stale gyro sample keeps its channels' updates held (0: off, step 10)
+``PF_DLY_ROWS``    139     rows of the delay identification (delay_max_s/dt + 1; 0: off, step 11)
+``PF_DLY_W``       140     its forgetting factor w = 1 - dt/delay_window_s
+``PF_DLY_RATIO``   141     ``delay_ratio``
+``PF_DLY_MIN_MS``  142     (delay_min_rate_radps · dt)²
+``PF_DLY_PERS``    143     frames a delay must be accepted in a row before it takes effect
+``PF_ACT``         144     actuator-model parameters (``N_PACT(6)`` = 19, :mod:`.ndi_kernel`)
 =================  ======  ===================================================================
 
 State array ``Sf`` (:data:`N_SF_BASE` + 2 × ``Pf[PF_SACT_LEN]``, updated in place)
 -------------------------------------------------------------------------------
 =====================  ======  ==============================================================
-``SF_NNAS``            0       NNAS bank state (57)
-``SF_DET``             57      detector of M (9)
-``SF_GDET``            66      gain detector (9)
-``SF_SDET``            75      surface detector (18)
-``SF_AN``              93      fault analyzer (9)
-``SF_SYNC``            102     sync filter (19)
-``SF_PRIMED``          121     1.0 after the first step
-``SF_FAILED_CH``       122     channel declared failed (3)
-``SF_M_PREV``          125     previous finite estimate (3)
-``SF_M_DET``           128     low-passed M (3)
-``SF_RHO_DET``         131     low-passed ρ (3)
-``SF_MDOT``            134     filtered dM/dt of the lead (3)
-``SF_PREV_ALARM``      137     previous step's alarms (3)
-``SF_E_CMD``           140     surface position residual vs the command sent (6)
-``SF_E_NOM``           146     ... vs the nominal command (6)
-``SF_POS_COUNT``       152     frames both exceed the mismatch (6)
-``SF_SURF_ALARM``      158     surface detector alarms (6)
-``SF_SURF_FAILED``     164     surface declared failed (6)
-``SF_U_SENT``          170     last surface command sent (6)
-``SF_SXY``, ``SF_SXX`` 176/179 gain least-squares sums (3 + 3)
-``SF_GAIN_ERR``        182     gain estimate θ (3)
-``SF_GAIN_ALARM``      185     gain detector alarms (3)
-``SF_U_MODEL``         188     actuator model output for the command sent (6)
-``SF_U_NOM_MODEL``     194     ... for the nominal command (6)
-``SF_RESID``           200     last residual r (3)
-``SF_COMP_OFF``        203     channel's compensation (4.29) switched off (3)
-``SF_IN_BAND``         206     frames a declared surface's residual stayed in the re-admission band (6)
-``SF_READMITS``        212     re-admissions so far per surface (6)
-``SF_STALE``           218     frames left in the stale window per gyro p, q, r (3, step 10)
-``SF_TMP``             221     scratch of one step (``N_TMP`` = 168; no meaning between steps)
-``SF_ACT_CMD``         389     actuator model of the command sent
-``SF_ACT_NOM``         389+L   actuator model of the nominal command (L = ``Pf[PF_SACT_LEN]``)
+``SF_NNAS``            0       NNAS bank state (``N_SNNAS`` = 81: :class:`aftc_flight.core.nnas.NNASState`)
+``SF_DET``             81      detector of M (9)
+``SF_GDET``            90      gain detector (9)
+``SF_SDET``            99      surface detector (18)
+``SF_AN``              117     fault analyzer (9)
+``SF_SYNC``            126     sync filter (19)
+``SF_PRIMED``          145     1.0 after the first step
+``SF_FAILED_CH``       146     channel declared failed (3)
+``SF_M_PREV``          149     previous finite estimate (3)
+``SF_M_DET``           152     low-passed M (3)
+``SF_RHO_DET``         155     low-passed ρ (3)
+``SF_MDOT``            158     filtered dM/dt of the lead (3)
+``SF_PREV_ALARM``      161     previous step's alarms (3)
+``SF_E_CMD``           164     surface position residual vs the command sent (6)
+``SF_E_NOM``           170     ... vs the nominal command (6)
+``SF_POS_COUNT``       176     frames both exceed the mismatch (6)
+``SF_SURF_ALARM``      182     surface detector alarms (6)
+``SF_SURF_FAILED``     188     surface declared failed (6)
+``SF_U_SENT``          194     last surface command sent (6)
+``SF_SXY``, ``SF_SXX`` 200/203 gain least-squares sums (3 + 3)
+``SF_GAIN_ERR``        206     gain estimate θ (3)
+``SF_GAIN_ALARM``      209     gain detector alarms (3)
+``SF_U_MODEL``         212     actuator model output for the command sent (6)
+``SF_U_NOM_MODEL``     218     ... for the nominal command (6)
+``SF_RESID``           224     last residual r (3)
+``SF_COMP_OFF``        227     channel's compensation (4.29) switched off (3)
+``SF_IN_BAND``         230     frames a declared surface's residual stayed in the re-admission band (6)
+``SF_READMITS``        236     re-admissions so far per surface (6)
+``SF_STALE``           242     frames left in the stale window per gyro p, q, r (3, step 10)
+``SF_TMP``             245     scratch of one step (``N_TMP`` = 168; no meaning between steps)
+``SF_ACT_CMD``         413     actuator model of the command sent
+``SF_ACT_NOM``         413+L   actuator model of the nominal command (L = ``Pf[PF_SACT_LEN]``)
 ``SF_ACT_CMD + 2L``    ...     delay identification (step 11), R = ``Pf[PF_DLY_ROWS]`` rows: ring index,
                                primed flag, previous positions (6), identified delay per surface (6),
                                frames in a row each surface's delay has been accepted (6),
@@ -148,6 +149,9 @@ import math
 import numpy as np
 
 from ..controllers.interface import ControlOutput, FlightCommand, Measured
+from ..core.analyzer import analyzer_params_view, analyzer_state_view, analyzer_step
+from ..core.detection import detector_params_view, detector_state_view, detector_step
+from ..core.nnas import nnas_bank_update, nnas_params_size, nnas_params_view, nnas_state_size, nnas_state_view
 from ..jit import kernel
 from ..runtime import Event
 from . import fdi_kernel as fk
@@ -160,61 +164,65 @@ RAD2DEG = 180.0 / math.pi
 PF_DT, PF_A_DET, PF_LEAD_ON, PF_A_LEAD, PF_LEAD, PF_ISO_ONLY, PF_SURF_MON = 0, 1, 2, 3, 4, 5, 6
 PF_GAIN_ON, PF_GAIN_W, PF_XMIN2, PF_MISMATCH, PF_FAIL_FRAMES, PF_REALLOC, PF_HAS_SYNC = 7, 8, 9, 10, 11, 12, 13
 PF_TPINV = 14
+#: the FDI blocks are the core kernels' flat buffers (named views built inside the kernel):
+#: NNAS bank of 3 channels with m = n = 1, detectors of 3 / 6 channels, analyzer of 3
+N_PNNAS = nnas_params_size(3, 1, 1)
+N_SNNAS = nnas_state_size(3, 1, 1)
 PF_SURF_CH = 32
 PF_T = 38
 PF_NNAS = 56
-PF_DET = 65
-PF_GDET = 74
-PF_SDET = 83
-PF_AN = 101
-PF_SYNC = 105
-PF_SACT_LEN = 111
-PF_COMP_AFTER = 112
-PF_UNUSED = 113
-PF_U_HOLD = 114
-PF_READMIT_N = 120
-PF_READMIT_RAD = 121
-PF_READMIT_MAX = 122
-PF_STALE_N = 123
-PF_DLY_ROWS = 124
-PF_DLY_W = 125
-PF_DLY_RATIO = 126
-PF_DLY_MIN_MS = 127
-PF_DLY_PERS = 128
-PF_ACT = 129
+PF_DET = PF_NNAS + N_PNNAS
+PF_GDET = PF_DET + 9
+PF_SDET = PF_GDET + 9
+PF_AN = PF_SDET + 18
+PF_SYNC = PF_AN + 4
+PF_SACT_LEN = PF_SYNC + 6
+PF_COMP_AFTER = PF_SACT_LEN + 1
+PF_UNUSED = PF_COMP_AFTER + 1
+PF_U_HOLD = PF_UNUSED + 1
+PF_READMIT_N = PF_U_HOLD + 6
+PF_READMIT_RAD = PF_READMIT_N + 1
+PF_READMIT_MAX = PF_READMIT_RAD + 1
+PF_STALE_N = PF_READMIT_MAX + 1
+PF_DLY_ROWS = PF_STALE_N + 1
+PF_DLY_W = PF_DLY_ROWS + 1
+PF_DLY_RATIO = PF_DLY_W + 1
+PF_DLY_MIN_MS = PF_DLY_RATIO + 1
+PF_DLY_PERS = PF_DLY_MIN_MS + 1
+PF_ACT = PF_DLY_PERS + 1
 N_PF = PF_ACT + nk.N_PACT(N_SURF)
 
 SF_NNAS = 0
-SF_DET = 57
-SF_GDET = 66
-SF_SDET = 75
-SF_AN = 93
-SF_SYNC = 102
-SF_PRIMED = 121
-SF_FAILED_CH = 122
-SF_M_PREV = 125
-SF_M_DET = 128
-SF_RHO_DET = 131
-SF_MDOT = 134
-SF_PREV_ALARM = 137
-SF_E_CMD = 140
-SF_E_NOM = 146
-SF_POS_COUNT = 152
-SF_SURF_ALARM = 158
-SF_SURF_FAILED = 164
-SF_U_SENT = 170
-SF_SXY = 176
-SF_SXX = 179
-SF_GAIN_ERR = 182
-SF_GAIN_ALARM = 185
-SF_U_MODEL = 188
-SF_U_NOM_MODEL = 194
-SF_RESID = 200
-SF_COMP_OFF = 203
-SF_IN_BAND = 206
-SF_READMITS = 212
-SF_STALE = 218
-SF_TMP = 221
+SF_DET = SF_NNAS + N_SNNAS
+SF_GDET = SF_DET + 9
+SF_SDET = SF_GDET + 9
+SF_AN = SF_SDET + 18
+SF_SYNC = SF_AN + 9
+SF_PRIMED = SF_SYNC + 19
+SF_FAILED_CH = SF_PRIMED + 1
+SF_M_PREV = SF_FAILED_CH + 3
+SF_M_DET = SF_M_PREV + 3
+SF_RHO_DET = SF_M_DET + 3
+SF_MDOT = SF_RHO_DET + 3
+SF_PREV_ALARM = SF_MDOT + 3
+SF_E_CMD = SF_PREV_ALARM + 3
+SF_E_NOM = SF_E_CMD + 6
+SF_POS_COUNT = SF_E_NOM + 6
+SF_SURF_ALARM = SF_POS_COUNT + 6
+SF_SURF_FAILED = SF_SURF_ALARM + 6
+SF_U_SENT = SF_SURF_FAILED + 6
+SF_SXY = SF_U_SENT + 6
+SF_SXX = SF_SXY + 3
+SF_GAIN_ERR = SF_SXX + 3
+SF_GAIN_ALARM = SF_GAIN_ERR + 3
+SF_U_MODEL = SF_GAIN_ALARM + 3
+SF_U_NOM_MODEL = SF_U_MODEL + 6
+SF_RESID = SF_U_NOM_MODEL + 6
+SF_COMP_OFF = SF_RESID + 3
+SF_IN_BAND = SF_COMP_OFF + 3
+SF_READMITS = SF_IN_BAND + 6
+SF_STALE = SF_READMITS + 6
+SF_TMP = SF_STALE + 3
 # scratch of one step (offsets from SF_TMP; contents meaningless between steps)
 T_WC = 0
 T_F_IN = 3
@@ -330,17 +338,14 @@ def pack_active_ftc(ctrl) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarra
     pf[PF_TPINV:PF_TPINV + 18] = np.asarray(ctrl._t_pinv, dtype=float).ravel()
     pf[PF_SURF_CH:PF_SURF_CH + 6] = ctrl._surf_ch
     pf[PF_T:PF_T + 18] = np.asarray(ctrl.allocator.ganging, dtype=float).ravel()
-    p_nn, s_nn = fk.pack_nnas(ctrl.nnas)
-    p_det, s_det = fk.pack_detector(ctrl.detector)
-    p_gdet, s_gdet = fk.pack_detector(ctrl._gain_detector)
-    p_sdet, s_sdet = fk.pack_detector(ctrl._surf_detector)
-    p_an, s_an = fk.pack_analyzer(ctrl.analyzer)
+    if ctrl.nnas.dims != (3, 1, 1):
+        raise ValueError(f"compiled active FTC needs 3 NNAS channels with m = n = 1, got {ctrl.nnas.dims}")
     p_sy, s_sy = fk.pack_sync(ctrl._sync, 6)
-    pf[PF_NNAS:PF_NNAS + 9] = p_nn
-    pf[PF_DET:PF_DET + 9] = p_det
-    pf[PF_GDET:PF_GDET + 9] = p_gdet
-    pf[PF_SDET:PF_SDET + 18] = p_sdet
-    pf[PF_AN:PF_AN + 4] = p_an
+    pf[PF_NNAS:PF_NNAS + N_PNNAS] = ctrl.nnas.params_buffer
+    pf[PF_DET:PF_DET + 9] = ctrl.detector.params_buffer
+    pf[PF_GDET:PF_GDET + 9] = ctrl._gain_detector.params_buffer
+    pf[PF_SDET:PF_SDET + 18] = ctrl._surf_detector.params_buffer
+    pf[PF_AN:PF_AN + 4] = ctrl.analyzer.params_buffer
     pf[PF_SYNC:PF_SYNC + 6] = p_sy
     pf[PF_SACT_LEN] = lact
     pf[PF_COMP_AFTER] = 1.0 if fdi.compensate_after_declaration else 0.0
@@ -358,11 +363,11 @@ def pack_active_ftc(ctrl) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarra
         pf[PF_DLY_PERS] = ctrl._dly_pers
     pf[PF_ACT:PF_ACT + pa_act.shape[0]] = pa_act
     sf = np.zeros(N_SF_BASE + 2 * lact + (DL_RING + 4 * nd * N_SURF if nd else 0))
-    sf[SF_NNAS:SF_NNAS + 57] = s_nn
-    sf[SF_DET:SF_DET + 9] = s_det
-    sf[SF_GDET:SF_GDET + 9] = s_gdet
-    sf[SF_SDET:SF_SDET + 18] = s_sdet
-    sf[SF_AN:SF_AN + 9] = s_an
+    sf[SF_NNAS:SF_NNAS + N_SNNAS] = ctrl.nnas.state_buffer
+    sf[SF_DET:SF_DET + 9] = ctrl.detector.state_buffer
+    sf[SF_GDET:SF_GDET + 9] = ctrl._gain_detector.state_buffer
+    sf[SF_SDET:SF_SDET + 18] = ctrl._surf_detector.state_buffer
+    sf[SF_AN:SF_AN + 9] = ctrl.analyzer.state_buffer
     sf[SF_SYNC:SF_SYNC + 19] = s_sy
     sf[SF_PRIMED] = 1.0 if ctrl._primed else 0.0
     sf[SF_FAILED_CH:SF_FAILED_CH + 3] = ctrl._failed_ch
@@ -432,10 +437,12 @@ def _surface_monitor(pf, sf, t_s, meas, alarms, flags):
         else:
             sf[SF_POS_COUNT + j] = 0.0
     s_al = sf[SF_TMP + T_S_AL:SF_TMP + T_S_AL + N_SURF]
-    err = fk.detector_step(pf[PF_SDET:PF_SDET + 18], sf[SF_SDET:SF_SDET + 18], t_s,
-                           sf[SF_E_CMD:SF_E_CMD + N_SURF], s_al)
+    dst = detector_state_view(sf[SF_SDET:SF_SDET + 3 * N_SURF], N_SURF)
+    err = detector_step(detector_params_view(pf[PF_SDET:PF_SDET + 3 * N_SURF], N_SURF), dst, t_s,
+                        sf[SF_E_CMD:SF_E_CMD + N_SURF], s_al)   # s_al: the change codes, then the alarms
     if err:
         return err
+    s_al[:] = dst.alarm
     for j in range(N_SURF):
         i = int(pf[PF_SURF_CH + j])
         on = s_al[j] != 0.0
@@ -524,9 +531,11 @@ def _gain_monitor(pf, sf, t_s, est, alarms, flags):
             sf[SF_GAIN_ERR + i] = sxy / sxx
             stat[i] = sf[SF_GAIN_ERR + i]
     g_al = sf[SF_TMP + T_G_AL:SF_TMP + T_G_AL + 3]
-    err = fk.detector_step(pf[PF_GDET:PF_GDET + 9], sf[SF_GDET:SF_GDET + 9], t_s, stat, g_al)
+    dst = detector_state_view(sf[SF_GDET:SF_GDET + 9], 3)
+    err = detector_step(detector_params_view(pf[PF_GDET:PF_GDET + 9], 3), dst, t_s, stat, g_al)
     if err:
         return err
+    g_al[:] = dst.alarm
     for i in range(3):
         if g_al[i] != 0.0 and sf[SF_FAILED_CH + i] == 0.0:
             alarms[i] = 1.0
@@ -549,7 +558,8 @@ def _analyze(pn, sn, pf, sf, t_s, alarms, meas, flags):
         x = sf[SF_RHO_DET + i]
         rho[i] = x if math.isfinite(x) else 0.0
     newly = sf[SF_TMP + T_NEWLY:SF_TMP + T_NEWLY + 3]
-    fk.analyzer_step(pf[PF_AN:PF_AN + 4], sf[SF_AN:SF_AN + 9], t_s, alarms, rho, newly)
+    analyzer_step(analyzer_params_view(pf[PF_AN:PF_AN + 4], 3), analyzer_state_view(sf[SF_AN:SF_AN + 9], 3),
+                  t_s, alarms, rho, newly)
     for i in range(3):
         if newly[i] == 0.0:
             continue
@@ -785,7 +795,8 @@ def active_ftc_step(pn, sn, pf, sf, meas, cmd, out, flags):
         nk.mul3(g_inv, bd, decl)
     # 2. NNAS, 3. detection
     est = sf[SF_TMP + T_EST:SF_TMP + T_EST + 3]
-    err = fk.nnas_bank_step(pf[PF_NNAS:PF_NNAS + 9], sf[SF_NNAS:SF_NNAS + 57], r, est)
+    err = nnas_bank_update(nnas_params_view(pf[PF_NNAS:PF_NNAS + N_PNNAS], 3, 1, 1),
+                           nnas_state_view(sf[SF_NNAS:SF_NNAS + N_SNNAS], 3, 1, 1), r, est)
     if err:
         flags[F_ERROR] = ERR_NNAS
         flags[F_ERROR_CH] = err - 1
@@ -801,12 +812,14 @@ def active_ftc_step(pn, sn, pf, sf, meas, cmd, out, flags):
         sf[SF_RHO_DET + i] = rd + a_det * ((x if math.isfinite(x) else rd) - rd)
         flags[F_MDET + i] = sf[SF_M_DET + i]
     alarms = sf[SF_TMP + T_ALARMS:SF_TMP + T_ALARMS + 3]
-    err = fk.detector_step(pf[PF_DET:PF_DET + 9], sf[SF_DET:SF_DET + 9], t_s, sf[SF_M_DET:SF_M_DET + 3],
-                           alarms)
+    dst = detector_state_view(sf[SF_DET:SF_DET + 9], 3)
+    err = detector_step(detector_params_view(pf[PF_DET:PF_DET + 9], 3), dst, t_s, sf[SF_M_DET:SF_M_DET + 3],
+                        alarms)   # alarms: the change codes, then the alarms
     if err:
         flags[F_ERROR] = ERR_DETECTOR
         flags[F_ERROR_CH] = err - 1
         return
+    alarms[:] = dst.alarm
     if pf[PF_SURF_MON] != 0.0:
         err = _surface_monitor(pf, sf, t_s, meas, alarms, flags)
         if err:

@@ -114,9 +114,13 @@ def _python_controller(controller: str) -> bool:
 def compiled_fallback_reason(scenario, controller: str, sinks: Sequence = ()) -> str | None:
     """Why the compiled loop (:mod:`aftc_flight.fast.loop`) would not fly this run (None: it does).
     Controllers without a kernel fly their Python class inside it (``RunMeta.extra["controller_engine"]``)."""
+    from .. import jit
+
+    if jit.UNAVAILABLE:
+        return jit.UNAVAILABLE
     try:
         from ..fast import loop as fast_loop
-    except ImportError as exc:  # numba missing or broken: the reference flies
+    except ImportError as exc:  # numba broken: the reference flies
         return f"compiled loop unavailable ({exc})"
     return fast_loop.covers(scenario, controller, sinks, python_controller=_python_controller(controller))
 

@@ -58,8 +58,12 @@ def surface_limits(scenario, data) -> tuple[np.ndarray, np.ndarray, float | None
 
 
 def build_controller(name: str, model, alloc: AllocatorConfig, dt_s: float, sensors: SensorModel,
-                     data, detector_overrides=None, rate_radps: float | None = None):
-    """Instantiate a controller by name with the plant's documented defaults."""
+                     data, detector_overrides=None, rate_radps: float | None = None, *, engine: str = "compiled"):
+    """Instantiate a controller by name with the plant's documented defaults.
+
+    ``engine`` ("compiled" | "python"): how the active FTC's core FDI kernels (NNAS bank, detectors,
+    analyzer) run when the Python class is stepped; "python" runs their uncompiled twins.
+    """
     if name not in CONTROLLERS:
         raise ValueError(f"unknown controller {name!r}; known: {', '.join(CONTROLLERS)}")
     cls = CONTROLLERS[name]
@@ -73,17 +77,21 @@ def build_controller(name: str, model, alloc: AllocatorConfig, dt_s: float, sens
             pers, clear = detector_overrides.persistence_s, detector_overrides.clear_fraction
         return cls(model, alloc, dt_s, actuator=(data.actuator_tau_s, data.actuator_delay_s, rate_radps),
                    accel_filter=sensors.accel_filter, thresholds_rad=th, persistence_s=pers,
-                   clear_fraction=clear)
+                   clear_fraction=clear, engine=engine)
     if name == "indi":
         return cls(model, alloc, dt_s, accel_filter=sensors.accel_filter,
                    actuator=(data.actuator_tau_s, data.actuator_delay_s, rate_radps))
     return cls(model, alloc, dt_s)
 
 
-def set_up_run(scenario, controller: str, seed: int, dt: float, n_steps: int, fdm=None):
+def set_up_run(scenario, controller: str, seed: int, dt: float, n_steps: int, fdm=None, *,
+               engine: str = "compiled"):
     """JSBSim, onboard model, limits, trim, environment, sensor model, controller and fault injector of
     one run (shared by this runner and the compiled loop, :mod:`aftc_flight.fast.loop`, so the two
     cannot set a run up differently). Raises ``ValueError``/``RuntimeError`` on bad input.
+
+    ``engine`` goes to :func:`build_controller` (``"python"`` for the reference loop of an
+    ``engine="python"`` run: the controller's FDI kernels then run uncompiled).
 
     Returns ``(io, model, data, u_min, u_max, rate, sensors, ctrl, injector)``.
     """
@@ -105,6 +113,6 @@ def set_up_run(scenario, controller: str, seed: int, dt: float, n_steps: int, fd
                           scenario.sensors.angular_accel, rng, faults=sensor_faults(scenario.faults, seed),
                           links=sensor_links(scenario.faults, seed, dt, n_steps))
     alloc = AllocatorConfig(SURFACES, GANGED_TO_SURFACES, u_min, u_max, np.ones(len(SURFACES)))
-    ctrl = build_controller(controller, model, alloc, dt, sensors, data, scenario.detector, rate)
+    ctrl = build_controller(controller, model, alloc, dt, sensors, data, scenario.detector, rate, engine=engine)
     injector = FaultInjector(scenario.faults, io, dt, n_steps, seed, data, rate)
     return io, model, data, u_min, u_max, rate, sensors, ctrl, injector

@@ -1,14 +1,13 @@
-"""NNAS bank: convergence, sign convention, robustness, determinism, fast/general equivalence."""
+"""NNAS bank: convergence, sign convention, robustness, determinism, the kernels against the naive
+references of tests/naive.py (several (m, n)), compiled against uncompiled."""
 
 import math
 
 import numpy as np
 import pytest
 
-from aftc_flight.core import (
-    TRACKING_Q, Detector, NNASBank, NNASConfig, ekf_update, eta_bound, nnas_forward, noise_update,
-    sigma, stability_margin, tracking_q,
-)
+from aftc_flight.core import TRACKING_Q, Detector, NNASBank, NNASConfig, sigma, tracking_q
+from naive import NaiveNNAS, ekf_update, eta_bound, nnas_forward, noise_update, stability_margin
 
 DT = 0.01  # 100 Hz
 SIG = 0.01
@@ -185,24 +184,69 @@ def test_pure_functions_closed_form():
     assert stability_margin(theta, zz, 1) == pytest.approx(abs(2 * ds * 0.5))
 
 
-def test_fast_and_general_paths_agree():
-    rng = np.random.default_rng(7)
-    n = 3000
-    r = np.cumsum(rng.standard_normal((n, 3)) * 0.01, axis=0) + 0.01 * rng.standard_normal((n, 3))
-    r[100, 1] = np.nan
-    cfgs = [NNASConfig(), NNASConfig(Q=TRACKING_Q), NNASConfig(theta0=[1.0, -0.5, 0.7], P0=3.0, eta=1.5)]
-    ba, bb = NNASBank(cfgs), NNASBank(cfgs, force_general=True)
-    a, b = ba.run(r), bb.run(r)
-    for x, y in zip(ba.theta + ba.P, bb.theta + bb.P):
-        assert np.allclose(x, y, rtol=1e-12, atol=1e-12)
-    for key in a:
-        fa, fb = a[key], b[key]
-        if fa.dtype == bool:
-            assert np.array_equal(fa, fb), key
-        elif key == "eta_bound":  # closed-form vs eigvalsh largest eigenvalue of P
-            assert np.allclose(fa, fb, rtol=1e-8, atol=0, equal_nan=True), key
-        else:
-            assert np.allclose(fa, fb, rtol=1e-12, atol=1e-12, equal_nan=True), key
+_CFGS = {
+    "m1n1": [NNASConfig(), NNASConfig(Q=TRACKING_Q), NNASConfig(theta0=[1.0, -0.5, 0.7], P0=3.0, eta=1.5)],
+    "m2n1": [NNASConfig(m=2, n=1, Q=tracking_q(2, 1)), NNASConfig(m=2, n=1, theta0=[1.0, 0.3, -0.2, 0.5])],
+    "m1n3": [NNASConfig(m=1, n=3, Q=tracking_q(1, 3)), NNASConfig(m=1, n=3, eta=0.7, P0=5.0)],
+    "mixed": [NNASConfig(), NNASConfig(m=3, n=2, Q=tracking_q(3, 2)), NNASConfig(m=2, n=2)],
+}
+
+
+def _residuals(n, nc, seed):
+    rng = np.random.default_rng(seed)
+    r = np.cumsum(rng.standard_normal((n, nc)) * 0.01, axis=0) + 0.01 * rng.standard_normal((n, nc))
+    r[100, min(1, nc - 1)] = np.nan
+    r[200, 0] = np.inf
+    return r
+
+
+@pytest.mark.parametrize("case", sorted(_CFGS))
+def test_kernels_equal_the_naive_reference(case):
+    """M and e to 1e-12 at every step, the margin to 1e-10, the η bound to 1e-8 (closed-form λmax for 3×3 against
+    eigvalsh), held samples where the reference holds them, for several (m, n); θ and P after 1300
+    recursive steps to 1e-10 (the kernels sum in another order than numpy's matrix products, and
+    the last-bit differences grow through the recursion to a few 1e-12). 1300 steps: beyond them the
+    m=3, n=2 network of the "mixed" bank turns locally unstable on this residual, and the reference
+    itself, with θ perturbed by one part in 1e15, then differs from itself by 1e-10 within 30 steps."""
+    cfgs = _CFGS[case]
+    r = _residuals(1300, len(cfgs), 7)
+    bank = NNASBank(cfgs)
+    refs = [NaiveNNAS(c) for c in cfgs]
+    for k in range(r.shape[0]):
+        s = bank.step(r[k])
+        for i, ref in enumerate(refs):
+            out = ref.step(float(r[k, i]))
+            if out is None:
+                assert not s.valid[i] and math.isnan(s.innovation[i]), (k, i)
+                assert s.estimate[i] == pytest.approx(ref.M, rel=1e-12, abs=1e-12), (k, i)
+                continue
+            M, e, margin, bound = out
+            assert s.valid[i]
+            assert s.estimate[i] == pytest.approx(M, rel=1e-12, abs=1e-12), (k, i)
+            assert s.innovation[i] == pytest.approx(e, rel=1e-12, abs=1e-12), (k, i)
+            assert s.margin[i] == pytest.approx(margin, rel=1e-10, abs=1e-12), (k, i)
+            assert s.eta_bound[i] == pytest.approx(bound, rel=1e-8), (k, i)
+    for i, ref in enumerate(refs):
+        assert np.allclose(bank.theta[i], ref.theta, rtol=1e-10, atol=1e-10)
+        assert np.allclose(bank.P[i], ref.P, rtol=1e-10, atol=1e-10)
+        assert bank.R[i] == pytest.approx(ref.R, rel=1e-12)
+    assert bank.rejected == tuple(int(np.sum(~np.isfinite(r[:, i]))) for i in range(len(cfgs)))
+
+
+@pytest.mark.parametrize("case", sorted(_CFGS))
+def test_compiled_and_uncompiled_kernels_are_bit_identical(case):
+    cfgs = _CFGS[case]
+    r = _residuals(600, len(cfgs), 3)
+    a, b = NNASBank(cfgs), NNASBank(cfgs, engine="python")
+    ra, rb = a.run(r), b.run(r)
+    for key in ra:
+        assert np.array_equal(ra[key], rb[key], equal_nan=True), key
+    assert np.array_equal(a.state_buffer, b.state_buffer, equal_nan=True)
+    for k in range(50):
+        assert a.step_estimates(r[k]) == b.step_estimates(r[k])
+    assert np.array_equal(a.state_buffer, b.state_buffer, equal_nan=True)
+    with pytest.raises(ValueError, match="engine"):
+        NNASBank(cfgs, engine="fast")
 
 
 def test_deterministic_and_snapshot_restore_reproduces_exactly():
@@ -306,7 +350,7 @@ def test_step_estimates_is_step_without_diagnostics_bit_identical():
     r[50, 0] = np.nan
     r[70, 3] = np.inf
     cfgs = [NNASConfig(), NNASConfig(Q=TRACKING_Q), NNASConfig(theta0=[1.0, -0.5, 0.7], P0=3.0, eta=1.5),
-            NNASConfig(m=2, n=1, Q=tracking_q(2, 1))]  # last channel on the numpy path
+            NNASConfig(m=2, n=1, Q=tracking_q(2, 1))]  # a bank of mixed (m, n)
     ref, fast = NNASBank(cfgs), NNASBank(cfgs)
     for k in range(n):
         a = ref.step(r[k]).estimate

@@ -20,7 +20,7 @@ from aftc_flight.fast.adaptive_kernel import pack_adaptive
 from aftc_flight.fast.indi_kernel import CompiledINDI, pack_indi
 from aftc_flight.flight import runner
 from aftc_flight.flight import setup as flight_setup
-from aftc_flight.scenario.model import load_scenario
+from aftc_flight.scenario import load_scenario
 
 ROOT = Path(__file__).resolve().parents[2]
 pytestmark = pytest.mark.jsbsim

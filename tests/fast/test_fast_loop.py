@@ -19,7 +19,8 @@ from aftc_flight.fast import loop
 from aftc_flight.fast.loop_kernel import REC_NAMES
 from aftc_flight.flight import runner
 from aftc_flight.runtime import InjectedFault
-from aftc_flight.scenario.model import load_scenario, validate_scenario
+from aftc_flight.scenario.model import validate_scenario
+from aftc_flight.scenario import load_scenario
 
 ROOT = Path(__file__).resolve().parents[2]
 pytestmark = pytest.mark.jsbsim

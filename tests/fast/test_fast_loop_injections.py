@@ -21,7 +21,8 @@ os.environ.setdefault("MAVLINK20", "1")
 from aftc_flight.fast import loop  # noqa: E402
 from aftc_flight.flight import runner  # noqa: E402
 from aftc_flight.runtime import InjectedFault  # noqa: E402
-from aftc_flight.scenario.model import load_scenario, validate_scenario  # noqa: E402
+from aftc_flight.scenario.model import validate_scenario  # noqa: E402
+from aftc_flight.scenario import load_scenario  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[2]
 pytestmark = pytest.mark.jsbsim

@@ -15,11 +15,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from aftc_flight.core import TRACKING_Q, Detector, FaultAnalyzer, NNASBank, NNASConfig
+from aftc_flight.core import TRACKING_Q, Detector, NNASBank, NNASConfig
 from aftc_flight.runtime import STATUS_DIVERGED, STATUS_OK
-from aftc_flight.scenario.model import load_scenario, validate_scenario
+from aftc_flight.scenario.model import validate_scenario
+from aftc_flight.scenario import load_scenario
 from pemfc_lfc import lfc_runner, pemfc_runner
-from pemfc_lfc._common import persistence_samples
 
 ROOT = Path(__file__).resolve().parents[2] / "scenarios"
 SHIPPED = ([("pemfc", p, c) for p in sorted((ROOT / "pemfc").glob("*.yaml")) for c in ("fbl", "active-ftc")]
@@ -218,14 +218,15 @@ def test_lfc_kernel_with_a_non_identity_output_matrix():
     mon = np.arange(10, dtype=np.int64)
     outs = []
     for c_identity, Cm in ((False, C), (True, np.eye(10))):
-        st = np.array(NNASBank([cfg] * 10).snapshot().channels, dtype=float)
+        bank = NNASBank([cfg] * 10)
+        det = Detector(0.3, 0.05, 0.5, 0.01, n_channels=10)
         rows = np.zeros((2, N_ROW))
         lfc_run_steps(0, 1, np.array([0.0, 0.01]), x.copy(), x_hat.copy(), np.zeros(10), np.zeros(0, np.int64),
-                      np.zeros((0, 2)), np.zeros(10), False, np.zeros((1, 10)), False, Cm, c_identity, mon, st,
-                      np.ones(10), np.full(10, 2e-5), np.zeros(10, np.int64), np.full(10, 0.3), np.full(10, 0.15),
-                      np.full(10, 5, np.int64), np.zeros(10), np.zeros(10, np.int64), np.full(10, np.nan),
-                      np.zeros((2, 10)), True, np.eye(10), np.zeros((10, 4)), np.eye(10), np.zeros((10, 2)),
-                      np.zeros((10, 10)), np.zeros((2, 2)), 1e9, rows, np.zeros((2, 10), np.int8), np.zeros((2, 10)))
+                      np.zeros((0, 2)), np.zeros(10), False, np.zeros((1, 10)), False, Cm, c_identity, mon,
+                      bank.dims, bank.params_buffer.copy(), bank.state_buffer.copy(), det.params_buffer.copy(),
+                      det.state_buffer.copy(), np.zeros((2, 10)), True, np.eye(10), np.zeros((10, 4)), np.eye(10),
+                      np.zeros((10, 2)), np.zeros((10, 10)), np.zeros((2, 2)), 1e9, rows,
+                      np.zeros((2, 10), np.int8), np.zeros((2, 10)))
         outs.append(rows[0, 30:40].copy())
     bank = NNASBank([cfg] * 10)
     ref = bank.step_estimates((x - C @ x_hat).tolist())
@@ -263,63 +264,8 @@ def test_fallbacks_are_recorded_and_unknown_engine_is_refused():
             runner.run(sc if runner is lfc_runner else noisy, ctrl, seed=1, engine="fast")
 
 
-# ------------------------------------------------------------------ kernel blocks vs the core classes
-
-
-def test_nnas_kernel_equals_the_core_bank_with_held_non_finite_samples():
-    from pemfc_lfc.fdi_kernel import nnas_update
-
-    rng = np.random.default_rng(11)
-    for cfg in (NNASConfig(m=1, n=1, theta0=(2.0, 0.5, 0.5), Q=TRACKING_Q, r_floor=2e-5),
-                NNASConfig(m=1, n=1, P0=15.0, R0=2e-5, theta0=(2.0, 2.0, 2.0), r_floor=2e-5)):
-        bank = NNASBank([cfg, cfg])
-        st = np.array(bank.snapshot().channels, dtype=float)
-        t = np.arange(3000) * 0.01
-        r = np.column_stack([0.5 * (t > 5) + 0.01 * rng.standard_normal(t.size),
-                             np.sin(2 * np.pi * t) * (t > 3) + 0.005 * rng.standard_normal(t.size)])
-        r[1000, 0] = np.nan
-        r[1500, 1] = np.inf
-        for k in range(t.size):
-            ref = bank.step_estimates(r[k].tolist())
-            for j in range(2):
-                ok, m = nnas_update(st[j], r[k, j], cfg.eta, cfg.r_floor)
-                assert ok == math.isfinite(r[k, j])
-                assert m == ref[j], (k, j)
-        assert np.array_equal(st, np.array(bank.snapshot().channels, dtype=float))
-
-
-def test_detector_and_analyzer_kernels_equal_the_core_classes():
-    from pemfc_lfc.fdi_kernel import analyzer_step, detector_step
-
-    rng = np.random.default_rng(5)
-    dt = 0.01
-    th = np.array([0.3, 0.1, 0.2])
-    det = Detector(th, 0.05, 0.5, dt)
-    an = FaultAnalyzer(0.1, 0.2, dt)
-    need = persistence_samples(det.persistence_s, dt)
-    an_need = int(persistence_samples(an.confirmation_s, dt)[0])
-    alarm, count, run_start = np.zeros(3), np.zeros(3, dtype=np.int64), np.full(3, np.nan)
-    an_count, since, failed = np.zeros(1, dtype=np.int64), np.full(1, np.nan), np.zeros(1)
-    chg, ons, dec = np.zeros(3, dtype=np.int8), np.zeros(3), np.zeros(1, dtype=np.int8)
-    est = np.cumsum(rng.standard_normal((4000, 3)) * 0.02, axis=0) * (rng.random((4000, 1)) > 0.01)
-    n_changes = 0
-    for k in range(est.shape[0]):
-        t = k * dt
-        al = det.step(t, est[k])
-        assert detector_step(t, est[k], th, det.clear_levels, need, alarm, count, run_start, chg, ons) == -1
-        assert np.array_equal(alarm.astype(bool), al)
-        expect = {i: kind for i, kind, _ in det.changes}
-        for i in range(3):
-            assert chg[i] == {"detection": 1, "clear": 2}.get(expect.get(i), 0)
-            if chg[i] == 1:
-                rec = [r for r in det.records if r.channel == i and r.detection_s == t][-1]
-                assert ons[i] == rec.onset_s
-        n_changes += len(expect)
-        rho = est[k, :1] - 0.05
-        fl = an.step(t, al[:1], rho)
-        assert analyzer_step(t, alarm[:1], rho, an.tolerance, an_need, an_count, since, failed, dec) == -1
-        assert np.array_equal(failed.astype(bool), fl)
-    assert n_changes > 20 and failed[0] == 1.0 and since[0] == an.records[0].suspected_since_s
+# The NNAS bank, detector and analyzer the run kernels call are those of aftc_flight.core (one
+# implementation, checked against tests/naive.py in tests/core).
 
 
 def test_without_numba_the_runners_fall_back_to_python():

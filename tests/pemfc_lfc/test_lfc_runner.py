@@ -6,7 +6,8 @@ import numpy as np
 import pytest
 
 from aftc_flight.runtime import STATUS_INTERRUPTED, STATUS_OK
-from aftc_flight.scenario.model import load_scenario, validate_scenario
+from aftc_flight.scenario.model import validate_scenario
+from aftc_flight.scenario import load_scenario
 from pemfc_lfc import lfc_runner
 from pemfc_lfc.table61 import SEED_TABLE_6_1, format_table_6_1, table_6_1
 

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from aftc_flight.runtime import STATUS_OK
-from aftc_flight.scenario.model import load_scenario
+from aftc_flight.scenario import load_scenario
 from pemfc_lfc import pemfc_runner
 
 SC = Path(__file__).resolve().parents[2] / "scenarios" / "pemfc"
