@@ -10,7 +10,7 @@ import sys
 from pathlib import Path
 
 from aftc_flight.flight import runner
-from aftc_flight.scenario.model import load_scenario
+from aftc_flight.scenario import load_scenario
 
 ROOT = Path(__file__).resolve().parents[1]
 SEED_TABLES = {  # READING.md: beta / alpha / mu, seed Tables 4.1-4.3

@@ -51,7 +51,7 @@ def faulted_axis(channel: str | None) -> str | None:
 def _one(job: tuple[str, str, bool]) -> dict:
     from aftc_flight.flight import runner
     from aftc_flight.flight.metrics import fault_free_twin
-    from aftc_flight.scenario.model import load_scenario
+    from aftc_flight.scenario import load_scenario
 
     path, ctrl, twin = job
     sc = load_scenario(path)
@@ -82,7 +82,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--no-paired", action="store_true", help="skip the fault-free twins (table 2)")
     a = ap.parse_args(argv)
     from aftc_flight.flight.metrics import paired_deviation_rmse
-    from aftc_flight.scenario.model import load_scenario
+    from aftc_flight.scenario import load_scenario
 
     paths = a.scenarios or sorted(str(p) for p in (ROOT / "scenarios" / "realistic").glob("*.yaml"))
     try:

@@ -54,7 +54,7 @@ def sized(scenario, amplitude_si: float):
 
 def _one(job: tuple[str, float, str, int]) -> dict:
     from aftc_flight.flight import runner
-    from aftc_flight.scenario.model import load_scenario
+    from aftc_flight.scenario import load_scenario
 
     stem, amp_si, ctrl, seed = job
     sc = sized(load_scenario(ROOT / "scenarios" / "realistic" / f"{stem}.yaml"), amp_si)

@@ -76,9 +76,8 @@ from .commands import (
     TableSegment,
     profile_values,
 )
-from .checks import scenario_warnings
 from .errors import ScenarioError, ScenarioIssue
-from .loader import issue_at, scenario_sha256
+from .loader import issue_at, load_scenario, scenario_sha256, scenario_warnings
 from .model import (
     ACTUATOR_MODES,
     CHANNEL_UNITS,
@@ -94,10 +93,9 @@ from .model import (
     Scenario,
     ScenarioBase,
     YF22Scenario,
-    load_scenario,
     validate_scenario,
 )
-from .schema import dump_scenario, family_json_schema, scenario_json_schema
+from .schema import dump_scenario, scenario_json_schema
 from .shapes import (
     IntermittentShape,
     RampShape,
@@ -121,4 +119,4 @@ __all__ = [
     "Family", "FamilyMember", "load_family", "is_family_file", "family_files", "family_json_schema",
 ]
 from .model import LFCInitial, PEMFCInitial, Reference, YF22Initial  # noqa: E402
-from .family import Family, FamilyMember, family_files, is_family_file, load_family  # noqa: E402
+from .family import Family, FamilyMember, family_files, family_json_schema, is_family_file, load_family  # noqa: E402

@@ -39,15 +39,13 @@ Warnings (YF-22)
 from __future__ import annotations
 
 import math
-import os
 from typing import Any
 
 import numpy as np
 
 from ._base import KeyedError
-from .errors import ScenarioIssue
 
-__all__ = ["MAX_SAMPLES", "check_samples", "check_yf22", "check_pemfc_lfc", "yf22_warnings", "scenario_warnings",
+__all__ = ["MAX_SAMPLES", "check_samples", "check_yf22", "check_pemfc_lfc", "yf22_warnings",
            "surfaces_of", "SURFACE_STOPS"]
 
 #: Most steps one run may have (duration_s / dt_s + 1). A YF-22 run records about 70 signals per step
@@ -342,21 +340,3 @@ def _plant_warnings(scenario: Any) -> list[tuple[tuple, str]]:
     if getattr(scenario, "plant", None) == "yf22":
         return yf22_warnings(scenario)
     return []
-
-
-def scenario_warnings(path: str | os.PathLike[str], scenario: Any = None) -> list[ScenarioIssue]:
-    """Warnings for a scenario file that loads (``scenario``: the loaded model, loaded from ``path`` when
-    omitted): ``ScenarioIssue`` with ``severity="warning"``, ``str()`` gives
-    ``file:LINE:COL: key: warning: message``. They never stop a run; print them and carry on.
-
-    Raises
-    ------
-    ScenarioError
-        When ``scenario`` is omitted and the file does not load.
-    """
-    from .loader import issue_at
-    from .model import load_scenario
-
-    if scenario is None:
-        scenario = load_scenario(path)
-    return [issue_at(path, loc, msg, severity="warning") for loc, msg in _plant_warnings(scenario)]

@@ -20,7 +20,8 @@ from ._base import KeyedError
 from .errors import ScenarioError, ScenarioIssue
 from .units import UNITS, split_unit
 
-__all__ = ["Located", "read_yaml", "resolve", "load_scenario_file", "scenario_sha256", "format_key", "issue_at"]
+__all__ = ["Located", "read_yaml", "resolve", "load_scenario", "load_scenario_file", "scenario_warnings", "scenario_sha256",
+           "format_key", "issue_at"]
 
 Path_ = tuple[str | int, ...]
 
@@ -471,3 +472,39 @@ def scenario_sha256(path: str | os.PathLike[str]) -> str:
     return h.hexdigest()
 
 
+def load_scenario(path: str | os.PathLike[str]) -> Any:
+    """Load, merge (``extends``) and validate a scenario YAML file.
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        The YAML file.
+
+    Returns
+    -------
+    ScenarioBase
+        A :class:`YF22Scenario`, :class:`PEMFCScenario` or :class:`LFCScenario`.
+
+    Raises
+    ------
+    aftc_flight.scenario.errors.ScenarioError
+        With one ``file:LINE:COL: key: message`` line per problem (``str(err)``).
+    """
+    return load_scenario_file(path)
+
+
+def scenario_warnings(path: str | os.PathLike[str], scenario: Any = None) -> list[ScenarioIssue]:
+    """Warnings for a scenario file that loads (``scenario``: the loaded model, loaded from ``path`` when
+    omitted): ``ScenarioIssue`` with ``severity="warning"``, ``str()`` gives
+    ``file:LINE:COL: key: warning: message``. They never stop a run; print them and carry on.
+
+    Raises
+    ------
+    ScenarioError
+        When ``scenario`` is omitted and the file does not load.
+    """
+    from .checks import _plant_warnings
+
+    if scenario is None:
+        scenario = load_scenario(path)
+    return [issue_at(path, loc, msg, severity="warning") for loc, msg in _plant_warnings(scenario)]

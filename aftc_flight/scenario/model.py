@@ -1,4 +1,4 @@
-"""The validated scenario model (pydantic v2) and :func:`load_scenario`.
+"""The validated scenario model (pydantic v2); files are read by :func:`aftc_flight.scenario.loader.load_scenario`.
 
 One schema for all plants: the ``plant`` key selects :class:`YF22Scenario`, :class:`PEMFCScenario` or
 :class:`LFCScenario` (a discriminated union, :data:`Scenario`). Every model is frozen, strict (a quoted
@@ -11,7 +11,6 @@ converted once (``heading_deg`` -> ``heading_rad``, ``amplitude_deg`` -> ``ampli
 from __future__ import annotations
 
 import math
-from pathlib import Path
 from typing import Annotated, Any, ClassVar, Literal, Union
 
 from pydantic import Field, TypeAdapter, field_serializer, field_validator, model_serializer, model_validator
@@ -50,7 +49,6 @@ __all__ = [
     "Scenario",
     "SCENARIO_ADAPTER",
     "validate_scenario",
-    "load_scenario",
 ]
 
 #: Actuator fault modes (core fault library names).
@@ -660,26 +658,3 @@ def validate_scenario(data: dict[str, Any]) -> ScenarioBase:
         On invalid data (use :func:`load_scenario` for file-and-line errors).
     """
     return SCENARIO_ADAPTER.validate_python(data)
-
-
-def load_scenario(path: str | Path) -> ScenarioBase:
-    """Load, merge (``extends``) and validate a scenario YAML file.
-
-    Parameters
-    ----------
-    path : str or pathlib.Path
-        The YAML file.
-
-    Returns
-    -------
-    ScenarioBase
-        A :class:`YF22Scenario`, :class:`PEMFCScenario` or :class:`LFCScenario`.
-
-    Raises
-    ------
-    aftc_flight.scenario.errors.ScenarioError
-        With one ``file:LINE:COL: key: message`` line per problem (``str(err)``).
-    """
-    from .loader import load_scenario_file
-
-    return load_scenario_file(path)

@@ -19,7 +19,7 @@ from aftc_flight.plants import PLANTS
 from .model import CHANNEL_UNITS, DIMENSIONAL_UNITS, SCENARIO_ADAPTER, ScenarioBase
 from .units import SI_SUFFIX_ALIASES, UNITS
 
-__all__ = ["SCHEMA_ID", "FAMILY_SCHEMA_ID", "scenario_json_schema", "family_json_schema", "dump_scenario"]
+__all__ = ["SCHEMA_ID", "FAMILY_SCHEMA_ID", "scenario_json_schema", "dump_scenario"]
 
 SCHEMA_ID = "https://aftc-flight.invalid/schema/scenario.schema.json"
 FAMILY_SCHEMA_ID = "https://aftc-flight.invalid/schema/family.schema.json"
@@ -130,78 +130,6 @@ def scenario_json_schema() -> dict[str, Any]:
         "title": "aftc-flight scenario",
         "description": "Fault-injection scenario for aftc-flight (plant: yf22 | pemfc | lfc). Keys carry units.",
         **schema,
-    }
-
-
-def family_json_schema() -> dict[str, Any]:
-    """The JSON Schema (draft 2020-12) of a scenario family file (:mod:`aftc_flight.scenario.family`).
-
-    It holds the scenario schema's definitions, so an inline ``base`` is checked as a scenario file is.
-    What needs the base or the plant (a key path that the base does not have, a member that fails
-    validation, a grid inside a choice, two entries setting one key) is the loader's.
-    """
-    from .family import _NAME, _NAME_MAX, _PATH, DISTRIBUTIONS
-
-    scen = scenario_json_schema()
-    defs = copy.deepcopy(scen["$defs"])
-    defs["Scenario"] = {"description": "a scenario mapping, as in a scenario file (extends relative to the family file)",
-                        "anyOf": scen["anyOf"]}
-    path = {"pattern": _PATH.pattern}
-
-    def pair(item: dict[str, Any], what: str) -> dict[str, Any]:
-        return {"type": "array", "prefixItems": [item, item], "items": False, "minItems": 2, "maxItems": 2,
-                "description": what}
-
-    def one(key: str, value: dict[str, Any], **extra: Any) -> dict[str, Any]:
-        return {"type": "object", "properties": {key: value, **extra}, "required": [key],
-                "additionalProperties": False}
-
-    items = {"type": "array", "minItems": 1, "items": {"$ref": "#/$defs/FamilyItem"}}
-    defs["FamilyDistribution"] = {
-        "description": "how a key varies: " + ", ".join(DISTRIBUTIONS),
-        "oneOf": [
-            one("grid", {**items, "description": "every item in turn (members: the cartesian product of the grids)"}),
-            one("choice", {**items, "description": "one item at random"},
-                weights={"type": "array", "items": {"type": "number", "minimum": 0},
-                         "description": "relative likelihood of each item (default: equal)"}),
-            one("uniform", pair({"type": "number"}, "[lo, hi): uniform")),
-            one("log_uniform", pair({"type": "number", "exclusiveMinimum": 0}, "[lo, hi): log-uniform, 0 < lo")),
-            one("integer", pair({"type": "integer"}, "[lo, hi], both included")),
-        ],
-    }
-    defs["FamilyCase"] = {
-        "description": "a case: sets several keys at once (key paths below the varied key; values or distributions)",
-        "type": "object", "minProperties": 1, "propertyNames": path,
-        "not": {"anyOf": [{"required": [d]} for d in DISTRIBUTIONS]},
-    }
-    defs["FamilyItem"] = {
-        "description": "a value, a distribution, or a case",
-        "anyOf": [{"$ref": "#/$defs/FamilyDistribution"}, {"$ref": "#/$defs/FamilyCase"}, {"not": {"type": "object"}}],
-    }
-    return {
-        "$schema": "https://json-schema.org/draft/2020-12/schema",
-        "$id": FAMILY_SCHEMA_ID,
-        "title": "aftc-flight scenario family",
-        "description": "A base scenario and the keys to vary (grids and seeded distributions); expands into "
-                       "validated scenarios <family>-<index>.",
-        "type": "object",
-        "properties": {
-            "family": {"type": "string", "pattern": _NAME.pattern, "maxLength": _NAME_MAX,
-                       "description": "the family's name; members are <family>-<index>"},
-            "description": {"type": "string"},
-            "base": {"description": "the base scenario: a file relative to this one, or a scenario mapping",
-                     "anyOf": [{"type": "string", "minLength": 1}, {"$ref": "#/$defs/Scenario"}]},
-            "samples": {"type": "integer", "minimum": 1, "default": 1,
-                        "description": "random draws per grid point (required with a random distribution)"},
-            "seed": {"type": "integer", "minimum": 0, "default": 0, "description": "seed of the draws"},
-            "vary": {"type": "object", "minProperties": 1, "propertyNames": path,
-                     "additionalProperties": {"$ref": "#/$defs/FamilyDistribution"},
-                     "description": "key path of the scenario (a.b[0].c) -> distribution"},
-        },
-        "required": ["family", "base", "vary"],
-        "patternProperties": {"^x-": {"description": "ignored: a place for YAML anchors"}},
-        "additionalProperties": False,
-        "$defs": defs,
     }
 
 

@@ -73,7 +73,7 @@ def test_broken_pairing_is_refused():
 def test_fault_free_twin_keeps_everything_but_the_faults():
     from pathlib import Path
 
-    from aftc_flight.scenario.model import load_scenario
+    from aftc_flight.scenario import load_scenario
 
     root = Path(__file__).resolve().parents[2]
     sc = load_scenario(root / "scenarios" / "realistic" / "rudder_hardover.yaml")
@@ -155,7 +155,7 @@ def test_severity_sweep_changes_only_the_fault_size(capsys):
     equal; unknown families and bad seed lists exit 2 with a one-line error."""
     from pathlib import Path
 
-    from aftc_flight.scenario.model import load_scenario
+    from aftc_flight.scenario import load_scenario
 
     sw = _script("severity_sweep")
     root = Path(__file__).resolve().parents[2] / "scenarios" / "realistic"

@@ -447,7 +447,7 @@ def test_active_ftc_holds_its_fdi_on_stale_q_and_flies_like_ndi(active_ftc_with)
     0.63°) and no false alarm; without it (stale_settle_s = 0) the held q reads as an elevator fault,
     α 3.84° with 2 false alarms."""
     from aftc_flight.flight import runner
-    from aftc_flight.scenario.model import load_scenario
+    from aftc_flight.scenario import load_scenario
 
     sc = load_scenario(ROOT / "scenarios" / "realistic" / "q_sensor_dropout.yaml")
     on, ndi = runner.run(sc, "active-ftc"), runner.run(sc, "ndi")
@@ -469,7 +469,7 @@ def test_active_ftc_identifies_a_rudder_command_delay_and_flies_like_ndi(active_
     model: β RMSE 1.05° (NDI 0.88°, no false alarm). Without the identification (delay_max_s = 0) its
     compensation of the apparent rudder fault destabilises the yaw loop (β 5.1°)."""
     from aftc_flight.flight import runner
-    from aftc_flight.scenario.model import load_scenario
+    from aftc_flight.scenario import load_scenario
 
     sc = load_scenario(ROOT / "scenarios" / "realistic" / "rudder_command_delay.yaml")
     f = sc.faults[0]
@@ -495,7 +495,7 @@ def test_no_command_delay_is_identified_without_one(name):
     """A bias, a stuck or hardover surface, an intermittent fault or none: the frame-to-frame
     position changes shift every lag alike, so no delay is identified (and the flight is unchanged)."""
     from aftc_flight.flight import runner
-    from aftc_flight.scenario.model import load_scenario
+    from aftc_flight.scenario import load_scenario
 
     sc = load_scenario(ROOT / "scenarios" / "realistic" / f"{name}.yaml")
     r = runner.run(sc.model_copy(update={"duration_s": min(sc.duration_s, 40.0)}), "active-ftc")

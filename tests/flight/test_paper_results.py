@@ -8,7 +8,7 @@ import pytest
 pytest.importorskip("jsbsim")
 
 from aftc_flight.flight import runner  # noqa: E402
-from aftc_flight.scenario.model import load_scenario  # noqa: E402
+from aftc_flight.scenario import load_scenario  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[2]
 FAULTED_AXIS = {"aileron": "mu_deg", "elevator": "alpha_deg", "rudder": "beta_deg"}

@@ -32,7 +32,7 @@ pytest.importorskip("jsbsim")
 
 from aftc_flight.flight import runner  # noqa: E402
 from aftc_flight.flight.metrics import fault_free_twin, paired_deviation_rmse  # noqa: E402
-from aftc_flight.scenario.model import load_scenario  # noqa: E402
+from aftc_flight.scenario import load_scenario  # noqa: E402
 
 REALISTIC = Path(__file__).resolve().parents[2] / "scenarios" / "realistic"
 

@@ -1,0 +1,4 @@
+# expect: 1: base: required key is missing
+family: broken
+vary:
+  seed: {grid: [1, 2]}
