@@ -16,12 +16,20 @@ returns a :class:`RunResult` with the right status and everything gathered so fa
 
 The descriptors below are read by the scenario schema (to validate channels, command signals and
 controllers) and by ``aftc-flight list``. The owner of each plant keeps its descriptor true.
+
+Controllers of one's own (YF-22): a distribution that declares an entry point in the group
+:data:`CONTROLLER_ENTRY_POINTS` (``aftc_flight.controllers``), ``my-ndi = mypackage.module:MyController``,
+adds ``my-ndi`` to the YF-22 controllers: scenarios, ``run``, ``compare``, ``campaign`` and the plug-in
+accept it. The class is imported only when a run builds it (see :mod:`aftc_flight.controllers`); a
+name of a built-in controller cannot be taken.
 """
 
 from __future__ import annotations
 
+import functools
 import importlib
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
+from importlib.metadata import EntryPoint, entry_points
 from types import ModuleType
 
 
@@ -84,6 +92,22 @@ PLANTS: dict[str, PlantDescriptor] = {
         default_dt_s=1.0e-2,
     ),
 }
+
+
+#: entry-point group of YF-22 controllers from other distributions (module docstring)
+CONTROLLER_ENTRY_POINTS = "aftc_flight.controllers"
+
+
+@functools.lru_cache(maxsize=1)
+def controller_entry_points() -> dict[str, EntryPoint]:
+    """The YF-22 controllers other installed distributions declare, by name (not imported), built-in
+    names excluded."""
+    builtin = set(PLANTS["yf22"].controllers)
+    return {ep.name: ep for ep in entry_points(group=CONTROLLER_ENTRY_POINTS) if ep.name not in builtin}
+
+
+PLANTS["yf22"] = replace(PLANTS["yf22"],
+                         controllers=PLANTS["yf22"].controllers + tuple(sorted(controller_entry_points())))
 
 
 def get_plant(name: str) -> PlantDescriptor:
