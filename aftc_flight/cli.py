@@ -2,8 +2,9 @@
 
 ``aftc-flight run SCENARIO [--controller NAME] [--out DIR] [--seed N] [--duration S] [--no-plots] [--quiet]``
 ``aftc-flight compare SCENARIO [--controllers a,b,...] [--out DIR] [--seed N] [--duration S] [--no-plots] [--quiet]``
-``aftc-flight campaign SCENARIO... [--seeds N | --seed-list 1,2,3] [--controllers a,b] [--workers W] [--out DIR]
-[--duration S] [--keep-timeseries] [--quiet]``   (Monte-Carlo, Dask; see :mod:`aftc_flight.campaign`)
+``aftc-flight campaign SCENARIO|FAMILY... [--seeds N | --seed-list 1,2,3] [--controllers a,b] [--workers N |
+--scheduler ADDRESS] [--out DIR] [--duration S] [--keep-timeseries] [--envelope K1,K2] [--quiet]``,
+``aftc-flight campaign --resume DIR``   (Monte-Carlo on Dask, resumable; see :mod:`aftc_flight.campaign`)
 ``aftc-flight validate SCENARIO|FAMILY|DIR...``   ``aftc-flight schema [--family] [--out FILE]``   ``aftc-flight list [WHAT] [--json]``
 ``aftc-flight expand FAMILY --out DIR [--force]``   (a scenario family's members as scenario files; see
 :mod:`aftc_flight.scenario.family`)
@@ -334,6 +335,9 @@ def fly(
                 entries[ctrl] = controller_entry(result, ts_file, rows, salvage.meta, faults=flown_faults)
                 run_info["wall_time_s"][ctrl] = round(wall, 3)
                 run_info["engine"][ctrl] = getattr(result, "engine", "python")
+                if salvage.meta is not None and "controller_engine" in salvage.meta.extra:
+                    # e.g. a controller without a kernel flown between the compiled loop's halves
+                    run_info.setdefault("controller_engine", {})[ctrl] = salvage.meta.extra["controller_engine"]
                 if salvage.meta is not None:
                     thresholds[ctrl] = dict(salvage.meta.thresholds)
                     fdi_channels[ctrl] = tuple(salvage.meta.fdi_channels)
@@ -428,6 +432,14 @@ def _check_controllers(scenario: Any, names: Sequence[str], option: str) -> None
     for n in names:
         if n not in known:
             raise BadInput(f"aftc-flight: {option}: unknown controller {n!r} for plant {scenario.plant}; known: {', '.join(known)}")
+    if scenario.plant == "yf22":  # a controller of another distribution: import it now, refuse it if broken
+        from aftc_flight.controllers import CONTROLLERS
+
+        for n in names:
+            try:
+                CONTROLLERS[n]
+            except ValueError as exc:
+                raise BadInput(f"aftc-flight: {option}: {exc}") from None
 
 
 def _sinks_factory(args: argparse.Namespace, out_dir: Path, scenario: Any) -> Callable[[str], list[Any]] | None:
@@ -513,163 +525,217 @@ def _seed_list(args: argparse.Namespace) -> list[int]:
     return list(range(n))
 
 
-def cmd_campaign(args: argparse.Namespace, argv: Sequence[str]) -> int:
-    """``aftc-flight campaign``: every scenario × seed × controller in parallel (Dask), aggregated."""
-    import tempfile
-    import uuid
+def _family_api() -> tuple[Callable[[str], bool], Callable[[str], Any]] | None:
+    """``(is_family_file, load_family)`` of :mod:`aftc_flight.scenario.family`, or None without it."""
+    try:
+        from aftc_flight.scenario.family import is_family_file, load_family
+    except ImportError:
+        return None
+    return is_family_file, load_family
 
-    from aftc_flight import campaign as cp
-    from aftc_flight.results import timeseries_name
-    from aftc_flight.scenario import scenario_sha256
 
-    seeds = _seed_list(args)
-    if args.workers < 1:
-        raise BadInput(f"aftc-flight: --workers: must be >= 1, got {args.workers}")
-    if args.duration is not None and not args.duration > 0:
-        raise BadInput(f"aftc-flight: --duration: must be > 0, got {args.duration:g}")
-    given: list[str] | None = None
-    if args.controllers is not None:
-        given = [c.strip() for c in args.controllers.split(",") if c.strip()]
-        if not given:
-            raise BadInput("aftc-flight: --controllers: give at least one controller name")
-        if len(set(given)) != len(given):
-            raise BadInput("aftc-flight: --controllers: a controller is listed twice")
-    if len({os.path.realpath(p) for p in args.scenarios}) != len(args.scenarios):
-        raise BadInput("aftc-flight: a scenario file is listed twice")
-    scenarios: list[tuple[str, Any, float | None]] = []
-    for path in args.scenarios:
-        sc = _load(path)
-        _print_warnings(path, sc)
-        truncated = None
-        if args.duration is not None and args.duration < sc.duration_s:
-            truncated = sc.duration_s
-            sc = sc.model_copy(update={"duration_s": args.duration})
-        if given is not None:
-            _check_controllers(sc, given, "--controllers")
-        if any(sc.name == other.name for _, other, _ in scenarios):
-            raise BadInput(f"{path}:1:1: name: {sc.name!r} is the name of another scenario of this campaign")
+def _campaign_items(path: str) -> tuple[dict[str, Any], list[tuple[Any, str | None, int | None, dict[str, Any]]]]:
+    """A campaign source file: its ``sources`` entry and its (scenario, family, member index, params)
+    items: one for a scenario file, one per member for a scenario family."""
+    from aftc_flight.scenario import ScenarioError, scenario_sha256
+
+    fam = _family_api()
+    if fam is not None and fam[0](path):
         try:
-            issues = _runner_issues(sc, path, _runner(sc))
-        except _RunnerMissing as exc:
-            print(str(exc), file=sys.stderr)
-            return EXIT_ABNORMAL
+            family = fam[1](path)
+        except ScenarioError as exc:
+            raise BadInput(str(exc)) from None
+        members = family.members()
+        if not members:
+            raise BadInput(f"{path}:1:1: family: the family has no member")
+        check = getattr(_runner(members[0].scenario), "check_scenario", None)
+        issues = family.check(check) if check is not None else []
         if issues:
-            raise BadInput("\n".join(issues))
-        scenarios.append((path, sc, truncated))
-    out_dir = Path(args.out) if args.out else _default_out_dir("campaign")
-    if out_dir.exists() and not out_dir.is_dir():
-        raise BadInput(f"aftc-flight: --out: {out_dir} exists and is not a directory")
-    if (out_dir / cp.CAMPAIGN_FILE).exists() and not args.force:
-        raise BadInput(f"aftc-flight: --out: {out_dir} already holds {cp.CAMPAIGN_FILE}; choose another "
-                       "directory or add --force to replace it")
+            raise BadInput("\n".join(str(i) for i in issues))
+        warnings = family.warnings()
+        for w in warnings:
+            print(w, file=sys.stderr)
+        source = {"path": path, "kind": "family", "name": family.name, "sha256": family.sha256,
+                  "members": len(members)}
+        return source, [(m.scenario, family.name, m.index, dict(m.params)) for m in members]
+    sc = _load(path)
+    _print_warnings(path, sc)
+    issues = _runner_issues(sc, path, _runner(sc))  # _RunnerMissing: the command exits 3
+    if issues:
+        raise BadInput("\n".join(issues))
+    return {"path": path, "kind": "scenario", "name": sc.name, "sha256": scenario_sha256(path)}, [(sc, None, None, {})]
 
-    stop_path = os.path.join(tempfile.gettempdir(), f"aftc-campaign-{os.getpid()}-{uuid.uuid4().hex}.stop")
+
+def _campaign_plan(paths: Sequence[str], seeds: list[int], given: list[str] | None, duration: float | None,
+                   engine: str, keep_timeseries: bool, out_dir: Path, envelope: list[list[str]]) -> Any:
+    """Every run of a campaign (:class:`aftc_flight.campaign.session.Plan`) from its source files."""
+    from aftc_flight.campaign import RunSpec
+    from aftc_flight.campaign.session import Plan
+    from aftc_flight.results import timeseries_name
+
+    if len({os.path.realpath(p) for p in paths}) != len(paths):
+        raise BadInput("aftc-flight: a scenario file is listed twice")
     specs: list[Any] = []
     groups: list[tuple[str, str]] = []
-    scen_info = []
-    for path, sc, truncated in scenarios:
-        ctrls = list(given) if given is not None else list(sc.controllers)
-        groups += [(sc.name, c) for c in ctrls]
-        scen_info.append({"name": sc.name, "path": path, "sha256": scenario_sha256(path), "plant": sc.plant,
-                          "duration_s": sc.duration_s, "dt_s": sc.dt_s, "truncated_from_s": truncated,
-                          "controllers": ctrls})
-        for seed in seeds:
-            for ctrl in ctrls:
-                rel = ts_path = None
-                if args.keep_timeseries:
-                    rel = f"timeseries/{sc.name}/seed-{seed}/{timeseries_name(ctrl)}"
-                    ts_path = str(out_dir / rel)
-                specs.append(cp.RunSpec(len(specs), sc, seed, ctrl, stop_path, ts_path, rel, args.engine))
-    records: dict[int, dict[str, Any]] = {}
-    run_info: dict[str, Any] = {
-        "started_utc": datetime.now(timezone.utc).isoformat(timespec="seconds"),
-        "out_dir": str(out_dir), "argv": list(argv), "python": platform.python_version(),
-        "workers": args.workers, "wall_time_s": {"total": None, "runs": [None] * len(specs)},
-    }
-    t0 = time.perf_counter()
+    scen_info: list[dict[str, Any]] = []
+    sources: list[dict[str, Any]] = []
+    names: set[str] = set()
+    for path in paths:
+        source, items = _campaign_items(path)
+        sources.append(source)
+        for sc, family, member, params in items:
+            truncated = None
+            if duration is not None and duration < sc.duration_s:
+                truncated = sc.duration_s
+                sc = sc.model_copy(update={"duration_s": duration})
+            if given is not None:
+                _check_controllers(sc, given, "--controllers")
+            if sc.name in names:
+                raise BadInput(f"{path}:1:1: name: {sc.name!r} is the name of another scenario of this campaign")
+            names.add(sc.name)
+            ctrls = list(given) if given is not None else list(sc.controllers)
+            group = family or sc.name
+            groups += [(group, c) for c in ctrls if (group, c) not in groups]
+            scen_info.append({"name": sc.name, "path": path, "sha256": source["sha256"], "plant": sc.plant,
+                              "family": family, "member": member, "params": params,
+                              "duration_s": sc.duration_s, "dt_s": sc.dt_s, "truncated_from_s": truncated,
+                              "controllers": ctrls})
+            for seed in seeds:
+                for ctrl in ctrls:
+                    rel = ts_path = None
+                    if keep_timeseries:
+                        rel = f"timeseries/{sc.name}/seed-{seed}/{timeseries_name(ctrl)}"
+                        ts_path = str(out_dir / rel)
+                    specs.append(RunSpec(len(specs), sc, seed, ctrl, ts_path, rel, engine, family, member, params))
+    options = {"duration_s": duration, "engine": engine, "keep_timeseries": keep_timeseries,
+               "envelope": envelope}
+    return Plan(specs, groups, scen_info, seeds, given, sources, options)
 
-    def runs() -> list[dict[str, Any]]:
-        out = []
-        for spec in specs:
-            rec = records.get(spec.index)
-            if rec is None:
-                rec = cp._record(spec, cp.STATUS_NOT_RUN, "")
-            out.append({k: v for k, v in rec.items() if k != "wall_time_s"})
-        return out
 
-    def write(status: str) -> dict[str, Any]:
-        run_info["wall_time_s"]["total"] = round(time.perf_counter() - t0, 3)
-        doc = cp.campaign_document(scenarios=scen_info, seeds=seeds, controllers=given, runs=runs(),
-                                   groups=groups, status=status, run_info=run_info, tool_version=_version())
-        out_dir.mkdir(parents=True, exist_ok=True)
-        path = out_dir / cp.CAMPAIGN_FILE
-        tmp = path.with_suffix(".json.tmp")
-        tmp.write_text(json.dumps(doc, indent=2, allow_nan=False) + "\n", encoding="utf-8")
-        os.replace(tmp, path)
-        return doc
+def _controllers_option(text: str | None) -> list[str] | None:
+    if text is None:
+        return None
+    given = [c.strip() for c in text.split(",") if c.strip()]
+    if not given:
+        raise BadInput("aftc-flight: --controllers: give at least one controller name")
+    if len(set(given)) != len(given):
+        raise BadInput("aftc-flight: --controllers: a controller is listed twice")
+    return given
 
-    from tqdm import tqdm
 
-    bar = tqdm(total=len(specs), desc="campaign", unit="run", leave=False,
-               disable=args.quiet or not sys.stderr.isatty())
-    last_write = [time.perf_counter()]
-    interrupted = False
+def _envelope_option(values: Sequence[str] | None) -> list[list[str]]:
+    out = []
+    for text in values or []:
+        keys = [k.strip() for k in text.split(",") if k.strip()]
+        if not 1 <= len(keys) <= 2:
+            raise BadInput(f"aftc-flight: --envelope: one or two key paths separated by a comma, got {text!r}")
+        out.append(keys)
+    return out
+
+
+def _resume_plan(args: argparse.Namespace) -> tuple[Any, Path]:
+    """The plan of the campaign in ``--resume DIR``, from its campaign.json (sources, seeds, options);
+    refused when a source file changed since."""
+    from aftc_flight import campaign as cp
+
+    out_dir = Path(args.resume)
+    path = out_dir / cp.CAMPAIGN_FILE
+    clash = [o for o, v in (("SCENARIO", args.scenarios), ("--seeds", args.seeds), ("--seed-list", args.seed_list),
+                            ("--controllers", args.controllers), ("--duration", args.duration),
+                            ("--out", args.out), ("--envelope", args.envelope)) if v]
+    if args.keep_timeseries or args.engine != "auto" or args.force:
+        clash.append("--keep-timeseries/--engine/--force")
+    if clash:
+        raise BadInput(f"aftc-flight: --resume: takes the scenarios and options from {path}; drop {', '.join(clash)}")
+    try:
+        doc = json.loads(path.read_text(encoding="utf-8"))
+        sources, seeds, opts = doc["sources"], [int(s) for s in doc["seeds"]], doc["options"]
+        controllers = doc.get("controllers")
+    except FileNotFoundError:
+        raise BadInput(f"{path}:1:1: no campaign here to resume (is {out_dir} a campaign directory?)") from None
+    except (json.JSONDecodeError, KeyError, TypeError, ValueError) as exc:
+        raise BadInput(f"{path}:1:1: not a resumable campaign of aftc-flight ({type(exc).__name__}: {exc})") from None
+    plan = _campaign_plan([s["path"] for s in sources], seeds, controllers, opts.get("duration_s"),
+                          opts.get("engine", "auto"), bool(opts.get("keep_timeseries")), out_dir,
+                          opts.get("envelope") or [])
+    for old, new in zip(sources, plan.sources):
+        if old.get("sha256") != new["sha256"]:
+            raise BadInput(f"{new['path']}:1:1: changed since the campaign in {out_dir} started (sha256 differs); "
+                           "start a new campaign for it")
+    return plan, out_dir
+
+
+def _campaign_from_args(args: argparse.Namespace) -> tuple[Any, Path]:
+    """The plan and directory of ``campaign`` (a new campaign from its files and options, or ``--resume``)."""
+    from aftc_flight import campaign as cp
+
+    if args.resume:
+        return _resume_plan(args)
+    if not args.scenarios:
+        raise BadInput("aftc-flight: campaign: give scenario or family files (or --resume DIR)")
+    seeds = _seed_list(args)
+    if args.duration is not None and not args.duration > 0:
+        raise BadInput(f"aftc-flight: --duration: must be > 0, got {args.duration:g}")
+    given = _controllers_option(args.controllers)
+    envelope = _envelope_option(args.envelope)
+    out_dir = Path(args.out) if args.out else _default_out_dir("campaign")
+    plan = _campaign_plan(args.scenarios, seeds, given, args.duration, args.engine, args.keep_timeseries,
+                          out_dir, envelope)
+    if out_dir.exists() and not out_dir.is_dir():
+        raise BadInput(f"aftc-flight: --out: {out_dir} exists and is not a directory")
+    held = [f for f in (cp.CAMPAIGN_FILE, cp.RUNS_FILE) if (out_dir / f).exists()]
+    if held and not args.force:
+        raise BadInput(f"aftc-flight: --out: {out_dir} already holds {held[0]}; resume it with --resume "
+                       f"{out_dir}, choose another directory, or add --force to replace it")
+    if args.force:
+        for f in (cp.CAMPAIGN_FILE, cp.RUNS_FILE, cp.PARQUET_FILE):
+            with contextlib.suppress(FileNotFoundError):
+                (out_dir / f).unlink()
+    return plan, out_dir
+
+
+def cmd_campaign(args: argparse.Namespace, argv: Sequence[str]) -> int:
+    """``aftc-flight campaign``: every scenario (or family member) × seed × controller, in this process or
+    on a Dask cluster, persisted as each run ends, aggregated (:mod:`aftc_flight.campaign`)."""
+    from aftc_flight import campaign as cp
+    from aftc_flight.campaign.execute import configured_scheduler, start_forkserver
+    from aftc_flight.campaign.session import fly_campaign
+
+    if args.workers is not None and args.workers < 1:
+        raise BadInput(f"aftc-flight: --workers: must be >= 1, got {args.workers}")
+    if args.scheduler is not None and args.workers is not None:
+        raise BadInput("aftc-flight: --scheduler and --workers: give one of them (the cluster has its own workers)")
+    if not args.progress_interval > 0:
+        raise BadInput(f"aftc-flight: --progress-interval: must be > 0, got {args.progress_interval:g}")
+    scheduler = args.scheduler or (configured_scheduler() if args.workers is None else None)
+    workers = 1 if args.workers is None else args.workers
+    mode = "scheduler" if scheduler else ("local" if workers > 1 else "process")
+    if mode == "local":
+        start_forkserver()  # the workers' imports happen there while the scenarios load here
+    try:
+        plan, out_dir = _campaign_from_args(args)
+    except _RunnerMissing as exc:
+        print(str(exc), file=sys.stderr)
+        return EXIT_ABNORMAL
     with StopFlag() as stop:
-        orig = stop._handler
-
-        def handler(signum: int, frame: FrameType | None) -> None:  # also tell the workers
-            with contextlib.suppress(OSError):
-                Path(stop_path).touch()
-            orig(signum, frame)
-
-        for sig in (signal.SIGINT, signal.SIGTERM):
-            if sig in stop._previous:
-                signal.signal(sig, handler)
-
-        def on_result(rec: dict[str, Any]) -> None:
-            with stop.holding():
-                records[rec["index"]] = rec
-                run_info["wall_time_s"]["runs"][rec["index"]] = rec.get("wall_time_s")
-                bar.update(1)
-                if rec["status"] not in (STATUS_OK, cp.STATUS_NOT_RUN) and not args.quiet:
-                    bar.write(f"aftc-flight: {rec['scenario']} seed {rec['seed']} {rec['controller']}: "
-                              f"{rec['status']}" + (f": {rec['message']}" if rec["message"] else ""),
-                              file=sys.stderr)
-                if time.perf_counter() - last_write[0] > 2.0:
-                    write("running")
-                    last_write[0] = time.perf_counter()
-
-        failure = None
-        try:
-            write("running")
-            cp.run_campaign(specs, args.workers, on_result)
-        except KeyboardInterrupt:
-            interrupted = True
-        except Exception as exc:  # e.g. a worker process killed: keep what came back, say what happened
-            failure = f"aftc-flight: campaign: {type(exc).__name__}: {exc}"
-            _err(args.quiet, failure)
-        finally:
-            bar.close()
-            with contextlib.suppress(OSError):
-                os.unlink(stop_path)
-        statuses = [r["status"] for r in runs()]
-        if failure is not None:
-            status = STATUS_ERROR
-        elif interrupted or stop.is_set() or STATUS_INTERRUPTED in statuses or cp.STATUS_NOT_RUN in statuses:
-            status = STATUS_INTERRUPTED
-        elif STATUS_ERROR in statuses:
-            status = STATUS_ERROR
-        else:
-            status = STATUS_OK
-        with stop.holding():
-            doc = write(status)
+        outcome = fly_campaign(plan, out_dir, mode=mode, workers=workers, scheduler=scheduler,
+                               should_stop=stop.is_set, holding=stop.holding, quiet=args.quiet,
+                               progress_interval_s=args.progress_interval, argv=argv, tool_version=_version(),
+                               plots=not args.no_plots, on_note=lambda text: print(text, file=sys.stderr))
+    if outcome.failure:
+        _err(args.quiet, outcome.failure)
+    doc = outcome.document
     if not args.quiet:
         cp.print_campaign(doc)
-        print(f"campaign: {out_dir / cp.CAMPAIGN_FILE}  ({len(specs)} runs, {args.workers} worker(s), "
-              f"{run_info['wall_time_s']['total']:.1f} s)")
-    if status == STATUS_INTERRUPTED:
+    where = "in-process" if mode == "process" else (f"{workers} local workers" if mode == "local"
+                                                     else f"scheduler {scheduler}")
+    resumed = f", {outcome.reused} resumed" if outcome.reused else ""
+    print(f"campaign: {out_dir / cp.CAMPAIGN_FILE}  ({len(plan.specs)} runs{resumed}, {where}, "
+          f"{doc['run_info']['wall_time_s']['total']:.1f} s, status {outcome.status}); "
+          f"{cp.PARQUET_FILE}" + (f", {len(outcome.written) - 1} plot(s)" if len(outcome.written) > 1 else ""))
+    if outcome.status == STATUS_INTERRUPTED:
         return EXIT_INTERRUPTED
-    return EXIT_ABNORMAL if status == STATUS_ERROR else EXIT_OK
+    return EXIT_ABNORMAL if outcome.status == STATUS_ERROR else EXIT_OK
 
 
 def _bases_of(paths: Sequence[str]) -> dict[str, int]:
@@ -812,7 +878,7 @@ def cmd_expand(args: argparse.Namespace, argv: Sequence[str]) -> int:
 
 def cmd_schema(args: argparse.Namespace, argv: Sequence[str]) -> int:
     """``aftc-flight schema [--family]``: print (or write) the JSON Schema of scenario (or family) files."""
-    from aftc_flight.scenario.schema import family_json_schema, scenario_json_schema
+    from aftc_flight.scenario import family_json_schema, scenario_json_schema
 
     text = json.dumps(family_json_schema() if args.family else scenario_json_schema(), indent=2) + "\n"
     if args.out:
@@ -823,12 +889,37 @@ def cmd_schema(args: argparse.Namespace, argv: Sequence[str]) -> int:
     return EXIT_OK
 
 
+def _show_campaign(args: argparse.Namespace, out: Path) -> int:
+    """``aftc-flight show DIR`` on a campaign directory: its tables again, and with ``--plots`` its box
+    plots and envelopes redrawn from campaign.json (no simulation)."""
+    from aftc_flight import campaign as cp
+    from aftc_flight.campaign.plots import write_campaign_plots
+    from aftc_flight.campaign.stats import ENDED_STATUSES
+
+    path = out / cp.CAMPAIGN_FILE
+    try:
+        doc = json.loads(path.read_text(encoding="utf-8"))
+        runs, _ = doc["runs"], doc["aggregates"]
+    except (json.JSONDecodeError, KeyError, TypeError) as exc:
+        raise BadInput(f"{path}:1:1: not a campaign file of aftc-flight ({type(exc).__name__}: {exc})") from None
+    if not args.quiet:
+        cp.print_campaign(doc)
+    if args.plots:
+        done = [r for r in runs if r.get("status") in ENDED_STATUSES]
+        written = write_campaign_plots(out, done, (doc.get("options") or {}).get("envelope"))
+        if not args.quiet:
+            print("plots: " + (", ".join(p.name for p in written) or "none (no run ended)"))
+    return EXIT_OK
+
+
 def cmd_show(args: argparse.Namespace, argv: Sequence[str]) -> int:
     """``aftc-flight show DIR``: print a run directory's table again and redraw its plots (no simulation)."""
     from aftc_flight.results import RESULTS_FILE, print_comparison, read_timeseries_csv, write_plots
 
     out = Path(args.run_dir)
     path = out / RESULTS_FILE
+    if not path.exists() and (out / "campaign.json").exists():
+        return _show_campaign(args, out)
     try:
         doc = json.loads(path.read_text(encoding="utf-8"))
         scen, entries = doc["scenario"], doc["controllers"]
@@ -998,18 +1089,27 @@ def build_parser() -> argparse.ArgumentParser:
                    help="exit 3 when any controller diverged or crashed (default: only on a runner error)")
     c.set_defaults(func=cmd_compare)
     ca = sub.add_parser("campaign", help="Monte-Carlo runs of scenarios x seeds x controllers in parallel, aggregated")
-    ca.add_argument("scenarios", nargs="+", metavar="SCENARIO", help="scenario YAML files")
+    ca.add_argument("scenarios", nargs="*", metavar="SCENARIO", help="scenario or scenario family YAML files")
     ca.add_argument("--seeds", type=int, metavar="N", help="seeds 0..N-1 (default 10)")
     ca.add_argument("--seed-list", metavar="1,2,3", help="explicit comma-separated seeds")
     ca.add_argument("--controllers", metavar="A,B,...", help="comma-separated (default: each scenario's list)")
-    ca.add_argument("--workers", type=int, default=1, metavar="W",
-                    help="parallel worker processes (Dask processes scheduler); 1 = in-process (default)")
+    ca.add_argument("--workers", type=int, metavar="N",
+                    help="1 = in-process (default); N >= 2 = a local Dask cluster of N worker processes")
+    ca.add_argument("--scheduler", metavar="ADDRESS",
+                    help="run on an existing Dask cluster (tcp://host:8786; default: Dask's scheduler-address "
+                         "configuration, e.g. DASK_SCHEDULER_ADDRESS, when --workers is not given)")
+    ca.add_argument("--resume", metavar="DIR", help="fly only the runs missing from the campaign in DIR")
     ca.add_argument("--out", metavar="DIR", help="campaign directory (default runs/campaign-<UTC time>/)")
     ca.add_argument("--duration", type=float, metavar="S", help="stop every run after S simulated seconds")
     ca.add_argument("--keep-timeseries", action="store_true",
                     help="also write each run's time series CSV under DIR/timeseries/")
-    ca.add_argument("--force", action="store_true", help="replace the campaign.json already in --out DIR")
-    ca.add_argument("--quiet", "-q", action="store_true", help="no progress bar, no table")
+    ca.add_argument("--envelope", action="append", metavar="KEY[,KEY]",
+                    help="family parameters of an envelope plot (repeatable; default: the first two that vary)")
+    ca.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
+    ca.add_argument("--progress-interval", type=float, default=5.0, metavar="S",
+                    help="seconds between progress lines when stderr is not a terminal (default 5)")
+    ca.add_argument("--force", action="store_true", help="replace the campaign already in --out DIR")
+    ca.add_argument("--quiet", "-q", action="store_true", help="no progress, no table (the results line stays)")
     ca.add_argument("--engine", choices=ENGINES, default="auto", help=ENGINE_HELP)
     ca.set_defaults(func=cmd_campaign)
     v = sub.add_parser("validate", help="check scenario and scenario family files")

@@ -1,4 +1,7 @@
-"""``aftc-flight campaign``: aggregation functions, worker-count independence, failures counted, Ctrl-C."""
+"""``aftc-flight campaign``: aggregation functions, worker-count independence, failures counted, Ctrl-C.
+
+The Dask-cluster, resume and kill tests are in test_campaign_dask.py, results and plots in
+test_campaign_results.py."""
 
 from __future__ import annotations
 
@@ -231,17 +234,20 @@ def test_yf22_short_campaign(tmp_path):
     assert set(doc["aggregates"][0]["tracking_rmse"]) == {"beta_deg", "alpha_deg", "mu_deg"}
 
 
-def test_a_broken_worker_pool_keeps_the_runs_that_came_back(tmp_path, monkeypatch, capsys):
-    real = cp.run_campaign
+def test_a_broken_executor_keeps_the_runs_that_came_back(tmp_path, monkeypatch, capsys):
+    from aftc_flight.campaign import execute
 
-    def breaks_after_two(specs, workers, on_result):
-        real(specs[:2], workers, on_result)
-        raise RuntimeError("A process in the process pool was terminated abruptly")
+    real = execute.run_in_process
 
-    monkeypatch.setattr(cp, "run_campaign", breaks_after_two)
+    def breaks_after_two(specs, on_result, should_stop):
+        real(specs[:2], on_result, should_stop)
+        raise RuntimeError("the scheduler went away")
+
+    monkeypatch.setattr(execute, "run_in_process", breaks_after_two)
     out = tmp_path / "o"
     assert cli.main(["campaign", str(LFC / "attack_step.yaml"), "--seeds", "3", "--out", str(out), "-q"]) == 3
-    assert "terminated abruptly" in capsys.readouterr().err
+    assert "went away" in capsys.readouterr().err
     doc = _doc(out)
     assert doc["status"] == "error"
     assert [r["status"] for r in doc["runs"]] == ["ok", "ok", "not_run", "not_run", "not_run", "not_run"]
+    assert len((out / cp.RUNS_FILE).read_text().splitlines()) == 2  # the finished runs are persisted
