@@ -1,7 +1,8 @@
 """``aftc-flight campaign`` on Dask clusters, killed and resumed.
 
-- a real ``dask scheduler`` and two ``dask worker`` processes on 127.0.0.1; one worker is SIGKILLed
-  mid-campaign; every run is present exactly once and the results equal an in-process campaign;
+- a real ``dask scheduler`` and two ``dask worker`` processes on 127.0.0.1; the worker flying a batch
+  is SIGKILLed mid-campaign; every run is present exactly once and the results equal an in-process
+  campaign; then ``DASK_SCHEDULER_ADDRESS`` alone sends a campaign to that cluster;
 - the client is SIGKILLed mid-campaign (a local cluster of two workers): none of its processes
   outlives it, and ``--resume`` gives the results of an uninterrupted campaign;
 - a run that kills its worker twice is recorded ``error`` with the reason; the others are flown.
@@ -90,17 +91,44 @@ def _same_results(doc: dict, ref: dict) -> None:
     assert json.dumps(a, sort_keys=True) == json.dumps(b, sort_keys=True)
 
 
+def _dask_cli(*args: str) -> list[str]:
+    """``dask scheduler`` / ``dask worker``: the venv's ``dask`` command as the README gives it."""
+    exe = Path(sys.executable).parent / "dask"
+    if exe.exists():
+        return [str(exe), *args]
+    return [sys.executable, "-m", f"distributed.cli.dask_{args[0]}", *args[1:]]
+
+
+def _busy_worker_pid(address: str, pids: set[int], timeout_s: float) -> int:
+    """The pid of one of ``pids`` that the scheduler at ``address`` says is flying a task right now."""
+    from distributed import Client
+
+    with Client(address, timeout=20) as client:
+        pid_of = client.run(os.getpid)  # worker address -> its process id
+        deadline = time.monotonic() + timeout_s
+        while time.monotonic() < deadline:
+            for addr, keys in client.processing().items():
+                pid = pid_of.get(addr)
+                if keys and pid in pids:
+                    return int(pid)
+            time.sleep(0.02)
+    raise AssertionError("no worker was flying a run")
+
+
 def test_scheduler_and_two_workers_survive_a_sigkilled_worker(tmp_path, reference):
+    """``dask scheduler`` + two ``dask worker`` processes (no nanny: a killed worker stays dead); the
+    worker flying a batch is SIGKILLed; its runs are flown by the other and every run is stored once.
+    Then the same cluster through Dask's own configuration (DASK_SCHEDULER_ADDRESS, no --scheduler)."""
     port = _free_port()
     address = f"tcp://127.0.0.1:{port}"
     procs: list[subprocess.Popen] = []
     out = tmp_path / "c"
     try:
-        procs.append(subprocess.Popen([sys.executable, "-m", "distributed.cli.dask_scheduler", "--host", "127.0.0.1",
-                                       "--port", str(port), "--no-dashboard"], env=ENV, cwd=REPO,
+        procs.append(subprocess.Popen(_dask_cli("scheduler", "--host", "127.0.0.1", "--port", str(port),
+                                                "--no-dashboard"), env=ENV, cwd=REPO,
                                       stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL))
-        workers = [subprocess.Popen([sys.executable, "-m", "distributed.cli.dask_worker", address, "--nthreads", "1",
-                                     "--no-nanny", "--host", "127.0.0.1", "--no-dashboard", "--death-timeout", "60"],
+        workers = [subprocess.Popen(_dask_cli("worker", address, "--nthreads", "1", "--no-nanny", "--host",
+                                              "127.0.0.1", "--no-dashboard", "--death-timeout", "60"),
                                     env=ENV, cwd=REPO, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
                    for _ in range(2)]
         procs += workers
@@ -110,16 +138,30 @@ def test_scheduler_and_two_workers_survive_a_sigkilled_worker(tmp_path, referenc
         procs.append(client)
         _wait(lambda: _lines(out) >= 4 or client.poll() is not None, 120, "the first runs")
         assert client.poll() is None, client.communicate()
-        workers[0].send_signal(signal.SIGKILL)
-        workers[0].wait(timeout=10)
+        victim = _busy_worker_pid(address, {w.pid for w in workers}, 30)
+        done_at_kill = _lines(out)
+        os.kill(victim, signal.SIGKILL)
+        killed = next(w for w in workers if w.pid == victim)
+        killed.wait(timeout=10)
         stdout, stderr = client.communicate(timeout=180)
         assert client.returncode == 0, stderr
         assert f"scheduler {address}" in stdout
+        assert done_at_kill < 48  # killed mid-campaign, with a batch in flight on that worker
         doc = _doc(out)
         keys = [json.loads(line)["key"] for line in (out / cp.RUNS_FILE).read_text().splitlines()]
         assert len(keys) == len(set(keys)) == len(doc["runs"]) == 48  # every run exactly once
-        assert doc["run_info"]["mode"] == "scheduler"
+        assert doc["run_info"]["mode"] == "scheduler" and doc["status"] == "ok"
         _same_results(doc, reference)
+        # Dask's configuration names the cluster: no --scheduler, no --workers
+        env2 = {**ENV, "DASK_SCHEDULER_ADDRESS": address}
+        out2 = tmp_path / "c2"
+        second = subprocess.run([sys.executable, "-m", "aftc_flight.cli", "campaign", SCENARIOS[1], "--seeds", "2",
+                                 "--controllers", "lqr", "--engine", "python", "--no-plots", "--out", str(out2),
+                                 "-q"], env=env2, cwd=REPO, capture_output=True, text=True, timeout=120)
+        assert second.returncode == 0, second.stderr
+        assert f"scheduler {address}" in second.stdout
+        doc2 = _doc(out2)
+        assert doc2["run_info"]["scheduler"] == address and [r["status"] for r in doc2["runs"]] == ["ok", "ok"]
     finally:
         for p in reversed(procs):
             _kill_tree(p)
