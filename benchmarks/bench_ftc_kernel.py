@@ -8,9 +8,9 @@ and the re-ganged allocation) once with the Python runner and active FTC, record
 in this process (numba compile, or the cache load when ``__pycache__`` holds the compiled kernels;
 set ``NUMBA_CACHE_DIR`` to an empty directory for a cold compile) and µs per step, best of R replays
 of the whole recording from the same start state, for: ``active_ftc_step`` called from Python,
-``active_ftc_step`` inside an njit loop (what a compiled closed loop pays), ``CompiledActiveFTC.step``
-(Measured/FlightCommand packing, Events and the ControlOutput included) and the Python reference
-``ActiveFTCController.step``.
+``active_ftc_step`` inside an njit loop (what a compiled closed loop pays), ``ActiveFTCController.step``
+(Measured/FlightCommand packing, Events and the ControlOutput included) and the same controller with
+``engine="python"`` (the kernel's uncompiled twin, for debugging), with the ratios.
 """
 
 from __future__ import annotations
@@ -66,6 +66,8 @@ def _record(path: str, duration_s: float):
         c.reset(*box["reset"])
         return c
 
+    make_fresh.build_args = (a, k)
+    make_fresh.reset_args = box["reset"]
     return make_fresh, box["steps"], res
 
 
@@ -80,8 +82,8 @@ def main(argv=None) -> None:
 
     import numba
 
-    from aftc_flight.fast import ftc_kernel as F
-    from aftc_flight.fast import ndi_kernel as nk
+    from aftc_flight.controllers import ftc_kernel as F
+    from aftc_flight.controllers import ndi_kernel as nk
 
     try:
         make_fresh, steps, res = _record(args.scenario, args.duration)
@@ -90,7 +92,8 @@ def main(argv=None) -> None:
     n = len(steps)
     meas = np.array([nk.pack_measured(m) for m, _ in steps])
     cmds = np.array([nk.pack_command(c) for _, c in steps])
-    pn0, sn0, pf0, sf0 = F.pack_active_ftc(make_fresh())
+    c0 = make_fresh()
+    pn0, sn0, pf0, sf0 = c0.Pn, c0.Sn.copy(), c0.Pf, c0.Sf.copy()
     out = np.zeros(F.N_OUT)
     flags = np.zeros(F.N_FLAGS)
 
@@ -119,16 +122,19 @@ def main(argv=None) -> None:
         replay(pn0, sn, pf0, sf, meas, cmds, out, flags)
         return time.perf_counter() - t
 
-    def drop_in():
-        c = F.CompiledActiveFTC.from_controller(make_fresh())
+    def shell():
+        c = make_fresh()
         t = time.perf_counter()
         for m, cmd in steps:
             c.step(m, cmd)
             c.pop_events()
         return time.perf_counter() - t
 
-    def reference():
-        c = make_fresh()
+    def uncompiled():
+        from aftc_flight.controllers.active_ftc import ActiveFTCController
+        a, k = make_fresh.build_args
+        c = ActiveFTCController(*a, **{**k, "engine": "python"})
+        c.reset(*make_fresh.reset_args)
         t = time.perf_counter()
         for m, cmd in steps:
             c.step(m, cmd)
@@ -141,10 +147,12 @@ def main(argv=None) -> None:
     load = os.getloadavg()[0] if hasattr(os, "getloadavg") else math.nan
     print(f"recording: {Path(args.scenario).name}, {n} steps ({res.status}), load average {load:.2f}")
     print(f"first call of active_ftc_step (compile or cache load): {t_first:.2f} s")
-    print(f"active_ftc_step from Python:        {best(from_python):8.2f} us/step")
-    print(f"active_ftc_step in an njit loop:    {best(in_njit):8.2f} us/step")
-    print(f"CompiledActiveFTC.step:             {best(drop_in):8.2f} us/step")
-    print(f"ActiveFTCController.step (Python):  {best(reference):8.2f} us/step")
+    t_py, t_nj, t_sh = best(from_python), best(in_njit), best(shell)
+    t_un = min(uncompiled() for _ in range(1)) / n * 1e6
+    print(f"active_ftc_step from Python:            {t_py:10.2f} us/step")
+    print(f"active_ftc_step in an njit loop:        {t_nj:10.2f} us/step")
+    print(f"ActiveFTCController.step:               {t_sh:10.2f} us/step")
+    print(f"ActiveFTCController.step, uncompiled:   {t_un:10.2f} us/step ({t_un / t_sh:.0f}x the compiled shell)")
 
 
 if __name__ == "__main__":

@@ -45,8 +45,8 @@ def main(argv=None) -> None:
     from aftc_flight.controllers.interface import FlightCommand, Measured
     from aftc_flight.controllers.ndi import NDIController
     from aftc_flight.flight.onboard import AirframeOnboard
-    from aftc_flight.fast import layout as L
-    from aftc_flight.fast import ndi_kernel as K
+    from aftc_flight.controllers import layout as L
+    from aftc_flight.controllers import ndi_kernel as K
     t_import = time.perf_counter() - t0
 
     d2r = math.pi / 180.0

@@ -38,10 +38,10 @@ stopping step, the rest the sink's 50 Hz inbound reads; the loop with the sink a
 ``--mavlink``): the default stays 1, exact, for ≈ 11 % of the loop; a whole 40 s run with the
 MavlinkSink takes ≈ 25-27 µs/step here against ≈ 194 µs/step in the reference loop.
 
-Controllers: ``ndi`` runs :func:`~aftc_flight.fast.ndi_kernel.ndi_step` inside the step kernel,
-``indi`` :func:`~aftc_flight.fast.indi_kernel.indi_step`, ``adaptive-ftc``
-:func:`~aftc_flight.fast.adaptive_kernel.adaptive_step`; ``active-ftc`` runs the active-FTC kernel when
-:mod:`aftc_flight.fast.ftc_kernel` provides it; any other controller (a replaced or wrapped class, or
+Controllers: ``ndi`` runs :func:`~aftc_flight.controllers.ndi_kernel.ndi_step` inside the step kernel,
+``indi`` :func:`~aftc_flight.controllers.indi_kernel.indi_step`, ``adaptive-ftc``
+:func:`~aftc_flight.controllers.adaptive_kernel.adaptive_step`, ``active-ftc``
+:func:`~aftc_flight.controllers.ftc_kernel.active_ftc_step`; any other controller (a replaced or wrapped class, or
 ``python_controller=True``) runs its Python class between two compiled halves of the step (exact, but
 only the loop's own parts are faster).
 """
@@ -57,7 +57,7 @@ import numpy as np
 
 from ..runtime import (STATUS_CRASHED, STATUS_DIVERGED, STATUS_ERROR, STATUS_INTERRUPTED, STATUS_OK,
                        Event, RunMeta, RunResult)
-from . import layout as L
+from ..controllers import layout as L
 from . import loop_kernel as K
 from . import sensor_kernel as SK
 
@@ -116,15 +116,6 @@ def _replaced_reference_piece() -> str | None:
     return None
 
 
-def _ftc_module():
-    """The active-FTC kernel module, or None while it is not there."""
-    try:
-        from . import ftc_kernel
-    except ImportError:
-        return None
-    return ftc_kernel if hasattr(ftc_kernel, "active_ftc_step") else None
-
-
 def covers(scenario, controller: str, sinks: Sequence = (), *, python_controller: bool = False) -> str | None:
     """None when :func:`run` flies this combination exactly as :func:`aftc_flight.flight.runner.run`
     does (to rounding), else the reason as one line.
@@ -151,8 +142,6 @@ def covers(scenario, controller: str, sinks: Sequence = (), *, python_controller
     if not python_controller:
         if controller not in COMPILED_CONTROLLERS:
             return f"controller {controller} has no compiled kernel"
-        if controller == "active-ftc" and _ftc_module() is None:
-            return "controller active-ftc has no compiled kernel (aftc_flight.fast.ftc_kernel missing)"
     dt = float(scenario.dt_s)
     if unsupported_faults(scenario.faults, dt, int(round(scenario.duration_s / dt)), scenario.seed):
         return "unsupported fault modes or link-fault shapes (the reference refuses them too)"
@@ -290,8 +279,7 @@ def run(scenario, controller: str, *, seed: int | None = None, sinks: Sequence =
     why = covers(scenario, controller, sinks, python_controller=True)
     if why is not None:
         return fail(f"compiled loop: {why}")
-    ftc = _ftc_module() if controller == "active-ftc" else None
-    if python_controller or controller not in COMPILED_CONTROLLERS or (controller == "active-ftc" and ftc is None):
+    if python_controller or controller not in COMPILED_CONTROLLERS:
         kind = 0
     else:
         kind = {"ndi": 1, "active-ftc": 2, "indi": 3, "adaptive-ftc": 4}[controller]
@@ -353,22 +341,22 @@ def run(scenario, controller: str, *, seed: int | None = None, sinks: Sequence =
              "rec": np.zeros((n_steps + 1) * K.N_REC)}
     ftc_events = None
     if kind == 1:
-        from .ndi_kernel import pack_ndi
+        from ..controllers.ndi_kernel import pack_ndi
         parts["c0"], parts["c1"] = pack_ndi(ctrl)
     elif kind == 2:
-        ctrl_parts, ftc_events = ftc_loop_parts(ftc, ctrl)
+        ctrl_parts, ftc_events = ftc_loop_parts(ctrl)
         parts.update(ctrl_parts)
     elif kind == 3:
-        from .indi_kernel import pack_indi
+        from ..controllers.indi_kernel import pack_indi
         parts["c0"], parts["c1"], parts["c2"], parts["c3"] = pack_indi(ctrl)
     elif kind == 4:
-        from .adaptive_kernel import pack_adaptive
+        from ..controllers.adaptive_kernel import pack_adaptive
         parts["c0"], parts["c1"], parts["c2"], parts["c3"] = pack_adaptive(ctrl)
     w = K.build_workspace(parts)
 
     def views(w):
         """The Python-side views of ``W`` (taken again when run-time injections rebuild it)."""
-        if ftc_events is not None:  # the twin reads its arrays (error messages, surface channels) from W
+        if ftc_events is not None:  # the controller's arrays are the workspace's: it holds the loop's state
             ftc_events.Pn, ftc_events.Sn, ftc_events.Pf, ftc_events.Sf = (K.workspace_part(w, c)
                                                                           for c in ("c0", "c1", "c2", "c3"))
         return (K.workspace_part(w, "c4"), K.workspace_part(w, "raw"), K.workspace_part(w, "meas"),
@@ -476,7 +464,7 @@ def run(scenario, controller: str, *, seed: int | None = None, sinks: Sequence =
             if code & ctrl_ev_bit and kind == 2:
                 t_m = float(meas[L.M_T])  # the controller's clock (Measured.t_s)
                 ftc_events.raise_for_flags(t_m, ftc_flags)
-                new_ev = ftc_events.events_from_flags(t_m, meas, out, ftc_flags)
+                new_ev = ftc_events.events_from_flags(t_m, ftc_flags)
         n_rec = k + 1
         # -- JSBSim commands --
         wl = wr7.tolist()
@@ -562,13 +550,13 @@ def _command_link_events(bank) -> dict[int, list[tuple[str, str, str]]]:
     return out
 
 
-def ftc_loop_parts(ftc, ctrl):
-    """Workspace parts ``c0..c4`` (``Pn, Sn, Pf, Sf, flags``) of the active-FTC kernel for a reset
-    :class:`~aftc_flight.controllers.active_ftc.ActiveFTCController`, and the
-    :class:`~aftc_flight.fast.ftc_kernel.CompiledActiveFTC` twin that turns flags into Events."""
-    twin = ftc.CompiledActiveFTC.from_controller(ctrl)
-    parts = {"c0": twin.Pn, "c1": twin.Sn, "c2": twin.Pf, "c3": twin.Sf, "c4": np.zeros(ftc.N_FLAGS)}
-    return parts, twin
+def ftc_loop_parts(ctrl):
+    """Workspace parts ``c0..c4`` (``Pn, Sn, Pf, Sf, flags``) of the active-FTC kernel: copies of a reset
+    :class:`~aftc_flight.controllers.active_ftc.ActiveFTCController`'s arrays, and the controller, which
+    turns the flags into Events (the loop then points its arrays at the workspace's)."""
+    parts = {"c0": ctrl.Pn.copy(), "c1": ctrl.Sn.copy(), "c2": ctrl.Pf.copy(), "c3": ctrl.Sf.copy(),
+             "c4": np.zeros(ctrl.flags.shape[0])}
+    return parts, ctrl
 
 
 def _python_controller_step(ctrl, meas, cmd, out):

@@ -19,7 +19,7 @@ step grid (``shape.values(k·dt)``, as the reference injector precomputes them).
 fault properties with a changed flag each). ``evb`` (int64, 1 + 2·n_faults): ``[count, (fault, kind)...]``
 of this step's fault onsets (kind 1) and ends (kind 2).
 ``plan`` (n_steps + 1, :data:`PLAN_COLS`): the guidance plan per step, columns 0..10 in the
-:mod:`~aftc_flight.fast.layout` ``cmd`` order, 11..13 the pilot profile β, α, μ in degrees.
+:mod:`~aftc_flight.controllers.layout` ``cmd`` order, 11..13 the pilot profile β, α, μ in degrees.
 ``rec`` (n_steps + 1, len(:data:`REC_NAMES`)): the step record.
 """
 
@@ -30,7 +30,7 @@ import math
 import numpy as np
 
 from ..jit import kernel
-from . import layout as L
+from ..controllers import layout as L
 from .sensor_kernel import SFI_COLS
 from .sensor_kernel import (T_AGL, T_ALPHA, T_BETA, T_D, T_E, T_GAMMA, T_LAT, T_LON, T_MU, T_N, T_P,
                             T_Q, T_R, T_SURF, T_T, T_THR, T_ALT, measure, plant_finite, truth_from_raw)
@@ -403,7 +403,7 @@ def post_step(k, t_s, kind, tr, meas, plan, out, ip, ist, fi, fv, evb, wr, rec, 
 
 
 # ------------------------------------------------------------------ whole steps (one call per frame)
-from .ndi_kernel import ndi_step  # noqa: E402  (after the loop pieces it composes with)
+from ..controllers.ndi_kernel import ndi_step  # noqa: E402  (after the loop pieces it composes with)
 
 #: parts of the workspace ``W`` (one float64 array: one argument instead of twenty); the header holds
 #: (offset, length) of each part at ``W[2 i], W[2 i + 1]``; the ``fi`` part is (n_faults × FI_COLS)
@@ -520,7 +520,7 @@ def step_python_post(k, w):
 
 @kernel
 def step_ndi(k, ok, w):
-    """One whole frame with the NDI kernel (:func:`~aftc_flight.fast.ndi_kernel.ndi_step`, seed
+    """One whole frame with the NDI kernel (:func:`~aftc_flight.controllers.ndi_kernel.ndi_step`, seed
     eqs. (4.23)–(4.27)) between :func:`pre_step` and :func:`post_step`. Returns the codes."""
     code = _pre(k, ok, w)
     if code != 0:
@@ -529,14 +529,14 @@ def step_ndi(k, ok, w):
     return _post(k, 1, w)
 
 
-from .ftc_kernel import F_ANY, F_ERROR, active_ftc_step  # noqa: E402
-from .indi_kernel import indi_step  # noqa: E402
-from .adaptive_kernel import adaptive_step  # noqa: E402
+from ..controllers.ftc_kernel import F_ANY, F_ERROR, active_ftc_step  # noqa: E402
+from ..controllers.indi_kernel import indi_step  # noqa: E402
+from ..controllers.adaptive_kernel import adaptive_step  # noqa: E402
 
 
 @kernel
 def step_adaptive(k, ok, w):
-    """One whole frame with the adaptive-FTC kernel (:func:`~aftc_flight.fast.adaptive_kernel.adaptive_step`:
+    """One whole frame with the adaptive-FTC kernel (:func:`~aftc_flight.controllers.adaptive_kernel.adaptive_step`:
     NDI with the RBF compensator of ref. [178]); workspace parts ``c0..c3`` = ``Pn, Sn, Pa, Sa``.
     Recorded like NDI (rate commands, no FDI)."""
     code = _pre(k, ok, w)
@@ -549,7 +549,7 @@ def step_adaptive(k, ok, w):
 
 @kernel
 def step_indi(k, ok, w):
-    """One whole frame with the INDI kernel (:func:`~aftc_flight.fast.indi_kernel.indi_step`: NDI outer
+    """One whole frame with the INDI kernel (:func:`~aftc_flight.controllers.indi_kernel.indi_step`: NDI outer
     loop (4.26)–(4.27), incremental inner loop, ganged allocation); workspace parts ``c0..c3`` =
     ``Pn, Sn, Pi, Si``. Recorded like NDI (rate commands, no FDI)."""
     code = _pre(k, ok, w)
@@ -562,7 +562,7 @@ def step_indi(k, ok, w):
 
 @kernel
 def step_ftc(k, ok, w):
-    """One whole frame with the active-FTC kernel (:func:`~aftc_flight.fast.ftc_kernel.active_ftc_step`:
+    """One whole frame with the active-FTC kernel (:func:`~aftc_flight.controllers.ftc_kernel.active_ftc_step`:
     NDI (4.23)–(4.27), residual (4.20), NNAS (3.3)–(3.26), detection, Algorithm 1, compensation
     (4.29)); workspace parts ``c0..c4`` = ``Pn, Sn, Pf, Sf, flags``. Adds ``CODE_CTRL_EVENTS`` when
     the flags call for Events (or report an error)."""

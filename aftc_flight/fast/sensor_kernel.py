@@ -14,7 +14,7 @@ Arrays
 ``sp`` (:data:`N_SP`): sensor-model parameters (indices ``SP_*``), built by :func:`pack_sensor_params`.
 ``ss`` (:data:`N_SS`): sensor-model state (low-pass state, previous filtered rate).
 ``z``: one row of pre-drawn standard normals for this measurement (see :func:`noise_columns`).
-``meas``: :mod:`aftc_flight.fast.layout` ``M_*``.
+``meas``: :mod:`aftc_flight.controllers.layout` ``M_*``.
 
 Random numbers: the reference draws, per measurement, ``standard_normal(3)`` for the rates and
 ``standard_normal(3)`` for β, α, μ when any σ is non-zero, then one ``normal(0, σ)`` for each of
@@ -30,7 +30,7 @@ import math
 import numpy as np
 
 from ..jit import kernel
-from . import layout as L
+from ..controllers import layout as L
 
 FT = 0.3048
 PSF = 47.880258889

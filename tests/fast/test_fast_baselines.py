@@ -1,4 +1,4 @@
-"""The compiled INDI and adaptive FTC (aftc_flight.fast.indi_kernel, adaptive_kernel) against their
+"""The compiled INDI and adaptive FTC (aftc_flight.controllers.indi_kernel, adaptive_kernel) against their
 Python classes.
 
 Closed loop through the compiled loop against the reference runner on the cases that exercise each
@@ -16,8 +16,8 @@ import numpy as np
 import pytest
 
 from aftc_flight.fast import loop
-from aftc_flight.fast.adaptive_kernel import pack_adaptive
-from aftc_flight.fast.indi_kernel import CompiledINDI, pack_indi
+from aftc_flight.controllers.adaptive_kernel import pack_adaptive
+from aftc_flight.controllers.indi_kernel import CompiledINDI, pack_indi
 from aftc_flight.flight import runner
 from aftc_flight.flight import setup as flight_setup
 from aftc_flight.scenario import load_scenario

@@ -1,7 +1,9 @@
-"""Compiled active-FTC kernels (aftc_flight.fast.fdi_kernel / ftc_kernel) against the Python reference.
+"""The active FTC (aftc_flight.controllers.active_ftc, one implementation: the kernels of ftc_kernel) on
+inputs recorded from real JSBSim flights: compiled and uncompiled runs of the same source agree, and the
+behaviour of steps 5, 8 and 9 (analyzer, declared surface modelled, seed switch-off) holds.
 
-The NNAS bank, the detector and the analyzer have one implementation (``aftc_flight.core``), checked
-against ``tests/naive.py`` in ``tests/core``."""
+The NNAS bank, the detector and the analyzer (``aftc_flight.core``) are checked against ``tests/naive.py``
+in ``tests/core``."""
 
 from __future__ import annotations
 
@@ -10,9 +12,8 @@ import math
 import numpy as np
 import pytest
 
-from aftc_flight.core.analyzer import FaultAnalyzer
 from aftc_flight.controllers.filters import SyncFilter
-from aftc_flight.fast import fdi_kernel as fk
+from aftc_flight.controllers import sync_kernel as fk
 
 
 def test_sync_filter_kernel_equals_reference():
@@ -30,7 +31,7 @@ def test_sync_filter_kernel_equals_reference():
 
 
 # ---------------------------------------------------------------------------------------------------
-# active_ftc_step vs ActiveFTCController.step on inputs recorded from real JSBSim runs
+# the active FTC on inputs recorded from real JSBSim runs
 # ---------------------------------------------------------------------------------------------------
 from pathlib import Path  # noqa: E402
 
@@ -43,7 +44,7 @@ CASES = {  # name: (scenario, window in s) -- alarms; declaration + reallocation
 
 
 def _capture(path: str, duration_s: float):
-    """Fly the scenario with the Python runner and active FTC, recording what the controller saw.
+    """Fly the scenario with the active FTC (compiled) stepped from the loop, recording what it saw.
 
     Returns ``(make_fresh, steps, result)``: ``make_fresh()`` builds an ActiveFTCController with the same
     arguments, reset with the same trim (the state the run started from); the per-step ``(Measured, FlightCommand,
@@ -104,88 +105,110 @@ def recorded():
     return {name: _capture(path, d) for name, (path, d) in CASES.items()}
 
 
-def _replay(fresh, steps):
-    """Open-loop replay of the recorded inputs through CompiledActiveFTC; returns the worst |Δu|, the
-    worst diagnostic difference, the alarm/failed flag mismatches and both Event lists."""
-    from aftc_flight.fast.ftc_kernel import CompiledActiveFTC
+def _make(make_fresh, *, engine="compiled", fdi_changes=None, **kw):
+    """A new ActiveFTCController with the recorded run's arguments (FDISettings and constructor changes
+    applied), reset with the recorded trim."""
+    import dataclasses
 
-    c = CompiledActiveFTC.from_controller(fresh)
-    du = dd = 0.0
-    flag_mismatch = 0
-    ev_ref, ev_got = [], []
-    for m, cmd, ref, evs in steps:
+    from aftc_flight.controllers.active_ftc import ActiveFTCController
+
+    ref0 = make_fresh()
+    args = dict(fdi=dataclasses.replace(ref0.fdi, **(fdi_changes or {})), actuator=ref0.actuator,
+                accel_filter=ref0.accel_filter, thresholds_rad=ref0.thresholds_rad)
+    args.update(kw)
+    c = ActiveFTCController(ref0.model, ref0.allocator.config, ref0.dt_s, engine=engine, **args)
+    c.reset(*make_fresh.reset_args)
+    return c
+
+
+def _replay(c, steps):
+    """Open-loop replay of the recorded inputs through ``c``: per step the output and the Events."""
+    rows = []
+    for m, cmd, _, _ in steps:
         o = c.step(m, cmd)
-        du = max(du, float(np.max(np.abs(o.surf_cmd_rad - ref.surf_cmd_rad))), abs(o.throttle_cmd - ref.throttle_cmd))
-        assert o.diagnostics.keys() == ref.diagnostics.keys()
-        for key, v in ref.diagnostics.items():
+        rows.append((o, c.pop_events(), c.flags.copy(), c.last_residual.copy()))
+    return rows
+
+
+def _compare(a_rows, b_rows):
+    """Worst |Δu| (rad), worst diagnostic difference (record units), alarm/failed flag mismatches, and
+    whether the Events are the same."""
+    du = dd = 0.0
+    mism = 0
+    for (a, ea, _, _), (b, eb, _, _) in zip(a_rows, b_rows, strict=True):
+        du = max(du, float(np.max(np.abs(a.surf_cmd_rad - b.surf_cmd_rad))), abs(a.throttle_cmd - b.throttle_cmd))
+        assert a.diagnostics.keys() == b.diagnostics.keys()
+        for key, v in a.diagnostics.items():
             if key.startswith(("alarm_", "failed_")):
-                flag_mismatch += v != o.diagnostics[key]
+                mism += v != b.diagnostics[key]
             else:
-                dd = max(dd, abs(v - o.diagnostics[key]))
-        ev_ref += evs
-        ev_got += c.pop_events()
-    return du, dd, flag_mismatch, ev_ref, ev_got, c
+                dd = max(dd, abs(v - b.diagnostics[key]))
+    same_events = [e for r in a_rows for e in r[1]] == [e for r in b_rows for e in r[1]]
+    return du, dd, mism, same_events
 
 
 @pytest.mark.jsbsim
 @pytest.mark.parametrize("case", list(CASES))
-def test_active_ftc_step_replays_the_reference(recorded, case):
-    """Same recorded inputs to both: |Δu| <= 1e-9 rad, same alarm/failed flags, the same Events.
+def test_compiled_and_uncompiled_agree_on_recorded_inputs(recorded, case):
+    """The recorded closed-loop outputs (compiled kernel) and an uncompiled replay of the same kernel
+    source: |Δu| <= 1e-9 rad, diagnostics 1e-7 deg, the same alarm/failed flags and Events.
 
-    Note: the noise-free paper case's open-loop replay amplifies any difference by ~1.2x per step
-    (the compensation's effect on the residual is not fed back by the aircraft in a replay), so it
-    passes only because the kernel's arithmetic is the reference's, bit for bit (the matrix products
-    use the same BLAS call as numpy's ``@``).
-    """
+    The noise-free paper case's open-loop replay amplifies any difference by ~1.2x per step (the
+    compensation's effect on the residual is not fed back by the aircraft in a replay), so it passes
+    only because numba's arithmetic and Python's are the same, operation for operation."""
     make_fresh, steps, res = recorded[case]
     assert res.status == "ok" and len(steps) > 1500
-    du, dd, flags, ev_ref, ev_got, _ = _replay(make_fresh(), steps)
+    got = _replay(_make(make_fresh, engine="python"), steps)
+    ev_rec = [e for _, _, _, evs in steps for e in evs]
+    du = dd = 0.0
+    mism = 0
+    for (m, cmd, ref, _), (o, _, _, _) in zip(steps, got, strict=True):
+        du = max(du, float(np.max(np.abs(o.surf_cmd_rad - ref.surf_cmd_rad))), abs(o.throttle_cmd - ref.throttle_cmd))
+        for key, v in ref.diagnostics.items():
+            if key.startswith(("alarm_", "failed_")):
+                mism += v != o.diagnostics[key]
+            else:
+                dd = max(dd, abs(v - o.diagnostics[key]))
     assert du <= 1e-9
-    assert dd <= 1e-7  # deg (record units)
-    assert flags == 0
-    assert ev_got == ev_ref
-    kinds = {e.kind for e in ev_ref}
+    assert dd <= 1e-7
+    assert mism == 0
+    assert [e for r in got for e in r[1]] == ev_rec
+    kinds = {e.kind for e in ev_rec}
     assert "detection" in kinds and "isolation" in kinds
     if case == "right_aileron_stuck":
         assert {"failure_declared", "reconfiguration"} <= kinds
-        assert any("aileron_right declared failed" in e.text for e in ev_ref)
+        assert any("aileron_right declared failed" in e.text for e in ev_rec)
     if case == "rudder_loe":
-        assert any("effectiveness" in e.text and e.channel == "rudder" for e in ev_ref)
+        assert any("effectiveness" in e.text and e.channel == "rudder" for e in ev_rec)
 
 
 @pytest.mark.jsbsim
-def test_reallocation_state_follows_the_reference(recorded):
-    from aftc_flight.fast import ftc_kernel as F
-
+def test_reallocation_state_by_name(recorded):
+    """After the right aileron's declaration: the named state says so (surface and channel failed,
+    compensation kept on), the same in both engines."""
     make_fresh, steps, _ = recorded["right_aileron_stuck"]
-    ref = make_fresh()  # advanced by the Python replay below, next to the kernel
-    c = F.CompiledActiveFTC.from_controller(ref)
-    for m, cmd, _, _ in steps:
-        ref.step(m, cmd)
-        c.step(m, cmd)
-    assert c.failed_surfaces == ("aileron_right",)
-    assert [s for s in ref.allocator.failed] == ["aileron_right"]
-    np.testing.assert_allclose(c.gain_error, ref.gain_error, rtol=0, atol=1e-12)
-    np.testing.assert_allclose(c.last_residual, ref.last_residual, rtol=0, atol=1e-12)
+    a, b = _make(make_fresh), _make(make_fresh, engine="python")
+    _replay(a, steps)
+    _replay(b, steps)
+    for c in (a, b):
+        assert c.failed_surfaces == ("aileron_right",)
+        assert c.failed_channels == ("aileron",) and c.compensation_off == ()
+    np.testing.assert_allclose(a.gain_error, b.gain_error, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(a.last_residual, b.last_residual, rtol=0, atol=1e-12)
 
 
 @pytest.mark.jsbsim
-def test_compiled_active_ftc_flies_the_same_closed_loop(recorded):
-    """CompiledActiveFTC as the runner's controller: the same signals and Events as the reference run."""
-    from aftc_flight.fast.ftc_kernel import CompiledActiveFTC
+def test_python_engine_flies_the_same_closed_loop(recorded):
+    """The reference loop (engine="python": every kernel uncompiled) against the compiled run: the same
+    status and Events, signals within 1e-6."""
     from aftc_flight.flight import runner
-    from aftc_flight.flight import setup as flight_setup
     from aftc_flight.scenario import load_scenario
 
     path, d = CASES["right_aileron_stuck"]
     ref = recorded["right_aileron_stuck"][2]
     sc = load_scenario(ROOT / path).model_copy(update={"duration_s": d})
-    build = flight_setup.build_controller
-    flight_setup.build_controller = lambda *a, **k: CompiledActiveFTC.from_controller(build(*a, **k))
-    try:
-        res = runner.run(sc, "active-ftc")
-    finally:
-        flight_setup.build_controller = build
+    res = runner.run(sc, "active-ftc", engine="python")
+    assert res.engine == "python"
     assert res.status == ref.status == "ok"
     assert res.events == ref.events
     worst = max(float(np.max(np.abs(res.signals[k] - ref.signals[k]))) for k in ref.signals)
@@ -193,52 +216,49 @@ def test_compiled_active_ftc_flies_the_same_closed_loop(recorded):
 
 
 @pytest.mark.jsbsim
-def test_bad_input_gives_the_reference_error(recorded):
-    """A NaN surface position: the reference's surface detector raises; the kernel stops there and
-    CompiledActiveFTC raises the same one-line ValueError. No flags: no Events."""
+def test_bad_input_is_one_line_and_no_events(recorded):
+    """A NaN surface position: the surface detector's input is not finite; the kernel stops there and
+    the controller raises a one-line ValueError naming the surface. No flags: no Events."""
     import dataclasses
 
-    from aftc_flight.fast import ftc_kernel as F
+    from aftc_flight.controllers import ftc_kernel as F
 
     make_fresh, steps, _ = recorded["paper_aileron"]
     m, cmd, _, _ = steps[0]
-    c = F.CompiledActiveFTC.from_controller(make_fresh())
-    assert c.events_from_flags(0.0, None, None, np.zeros(F.N_FLAGS)) == []
+    c = _make(make_fresh)
+    assert c.events_from_flags(0.0, np.zeros(F.N_FLAGS)) == []
     pos = m.surf_pos_rad.copy()
     pos[3] = math.nan
     bad = dataclasses.replace(m, surf_pos_rad=pos)
-    with pytest.raises(ValueError) as ref_err:
-        make_fresh().step(bad, cmd)
-    with pytest.raises(ValueError) as got_err:
-        c.step(bad, cmd)
-    assert str(got_err.value) == str(ref_err.value)
-    assert "stabilator_right" in str(ref_err.value)
-    with pytest.raises(TypeError, match="ActiveFTCController"):
-        F.pack_active_ftc(object())
+    for engine in ("compiled", "python"):
+        with pytest.raises(ValueError) as err:
+            _make(make_fresh, engine=engine).step(bad, cmd)
+        assert "stabilator_right" in str(err.value) and "\n" not in str(err.value)
+    with pytest.raises(ValueError, match="engine"):
+        _make(make_fresh, engine="fast")
 
 
 @pytest.mark.jsbsim
 def test_nnas_raise_mode_error_through_the_kernel(recorded):
-    """NNASConfig(nonfinite="raise") in the controller: a singular-free NaN residual (NaN angular
-    acceleration) stops the kernel with the core's message, from the flags alone."""
+    """NNAS parameters with nonfinite="raise": a NaN residual (NaN angular acceleration) stops the kernel
+    with the core's message, from the flags alone."""
     import dataclasses
 
     from aftc_flight.core import NNASBank, NNASConfig
-    from aftc_flight.fast import ftc_kernel as F
+    from aftc_flight.controllers import ftc_kernel as F
 
     make_fresh, steps, _ = recorded["paper_aileron"]
     m, cmd, _, _ = steps[0]
-    ref = make_fresh()
-    ref.nnas = NNASBank([NNASConfig(**{**ref._nnas_cfg.__dict__, "nonfinite": "raise"})] * 3)
-    c = F.CompiledActiveFTC.from_controller(ref)
+    c = _make(make_fresh)
+    fdi = c.fdi
+    bank = NNASBank([NNASConfig(m=1, n=1, theta0=fdi.theta0, P0=fdi.P0, R0=fdi.R0, eta=fdi.eta, Q=fdi.Q,
+                                nonfinite="raise")] * 3)
+    c.Pf[F.PF_NNAS:F.PF_NNAS + F.N_PNNAS] = bank.params_buffer
     acc = m.omega_dot_radps2.copy()
     acc[1] = math.nan
     bad = dataclasses.replace(m, omega_dot_radps2=acc)
-    with pytest.raises(ValueError) as ref_err:
-        ref.step(bad, cmd)
-    with pytest.raises(ValueError) as got_err:
+    with pytest.raises(ValueError, match=r"^NNASBank.step_estimates: non-finite residual or state on channel \d \(residual nan\)$"):
         c.step(bad, cmd)
-    assert str(got_err.value) == str(ref_err.value)
     assert c.flags[F.F_ERROR] == F.ERR_NNAS
 
 
@@ -265,91 +285,24 @@ def test_nnas_raise_mode_error_through_the_kernel(recorded):
     # thresholds 0.3 deg: alarms raised and cleared many times in turbulence
     ("rudder_loe", {"thresholds_deg": 0.3}, "alarm cleared on aileron"),
 ])
-def test_non_default_settings_replay(recorded, case, variant, expect):
+def test_non_default_settings_both_engines(recorded, case, variant, expect):
     """Settings the shipped scenarios do not use (FDISettings switches, constructor arguments), replayed
-    on recorded inputs through both controllers: |du| <= 1e-9 rad, same flags and Events."""
-    import dataclasses
-
-    from aftc_flight.controllers.active_ftc import ActiveFTCController
-    from aftc_flight.controllers.defaults import DEFAULT_FDI
-    from aftc_flight.fast.ftc_kernel import CompiledActiveFTC
-
+    on recorded inputs compiled and uncompiled: |du| <= 1e-9 rad, same flags and Events, and the
+    branch the setting selects is taken (its Event)."""
     make_fresh, steps, _ = recorded[case]
-    ref0 = make_fresh()
-    th = ref0.thresholds_rad if "thresholds_deg" not in variant else np.full(3, math.radians(variant["thresholds_deg"]))
-    kw = dict(actuator=ref0.actuator, accel_filter=ref0.accel_filter, thresholds_rad=th,
-              reallocation=variant.get("reallocation", True))
-    fdi = dataclasses.replace(DEFAULT_FDI, **{k: v for k, v in variant.items()
-                                              if k not in ("reallocation", "thresholds_deg", "analyzer_tol_rad")})
-    args = (ref0.model, ref0.allocator.config, ref0.dt_s)
-    ref = ActiveFTCController(*args, fdi=fdi, **kw)
-    ref.reset(*make_fresh.reset_args)
+    kw = {}
+    if "thresholds_deg" in variant:
+        kw["thresholds_rad"] = np.full(3, math.radians(variant["thresholds_deg"]))
+    if "reallocation" in variant:
+        kw["reallocation"] = variant["reallocation"]
     if "analyzer_tol_rad" in variant:
-        twin = ActiveFTCController(*args, fdi=fdi, **kw)
-        twin.reset(*make_fresh.reset_args)
-        for c in (ref, twin):
-            c.analyzer = FaultAnalyzer(np.full(3, variant["analyzer_tol_rad"]), 0.05, c.dt_s,
-                                       on_failure=lambda i, t, c=c: c._pending.append(i), names=c.channels)
-        got = CompiledActiveFTC.from_controller(twin)
-    else:
-        got = CompiledActiveFTC(*args, fdi=fdi, **kw)  # the drop-in's own constructor
-        got.reset(*make_fresh.reset_args)
-    du = 0.0
-    ev_ref, ev_got = [], []
-    for m, cmd, _, _ in steps:
-        a, b = ref.step(m, cmd), got.step(m, cmd)
-        du = max(du, float(np.max(np.abs(a.surf_cmd_rad - b.surf_cmd_rad))))
-        assert [a.diagnostics[k] for k in a.diagnostics if k.startswith(("alarm_", "failed_"))] == \
-            [b.diagnostics[k] for k in a.diagnostics if k.startswith(("alarm_", "failed_"))]
-        ev_ref += ref.pop_events()
-        ev_got += got.pop_events()
-    assert du <= 1e-9
-    assert ev_got == ev_ref
-    assert any(expect in e.text for e in ev_ref)
-
-
-@pytest.mark.jsbsim
-def test_pack_mid_run_continues_like_the_reference(recorded):
-    """pack_active_ftc of a controller in the middle of a run (alarms on, a surface declared, the
-    re-ganged allocator active) carries every state: both continue with the same outputs and Events."""
-    from aftc_flight.fast.ftc_kernel import CompiledActiveFTC
-
-    make_fresh, steps, _ = recorded["right_aileron_stuck"]
-    ref = make_fresh()
-    t_decl = next(e.t_s for _, _, _, evs in steps for e in evs if e.kind == "failure_declared")
-    k0 = next(k for k, (m, _, _, _) in enumerate(steps) if m.t_s > t_decl + 0.2)
-    for m, cmd, _, _ in steps[:k0]:
-        ref.step(m, cmd)
-    ref.pop_events()
-    assert ref.allocator.reconfigured and any(ref._prev_alarm)
-    got = CompiledActiveFTC.from_controller(ref)  # packed copies: the reference itself continues
-    du = 0.0
-    for m, cmd, _, _ in steps[k0:]:
-        a, b = ref.step(m, cmd), got.step(m, cmd)
-        du = max(du, float(np.max(np.abs(a.surf_cmd_rad - b.surf_cmd_rad))))
-        assert a.diagnostics == pytest.approx(b.diagnostics, abs=1e-9)
-        assert ref.pop_events() == got.pop_events()
-    assert du <= 1e-12
-
-
-def _replay_reference(make_fresh, steps, **fdi_changes):
-    """The Python reference on the recorded inputs with FDISettings changes; returns the controller and
-    per step (t, residual, surface command, reported aileron fault estimate in deg)."""
-    import dataclasses
-
-    from aftc_flight.controllers.active_ftc import ActiveFTCController
-    from aftc_flight.controllers.defaults import DEFAULT_FDI
-
-    ref0 = make_fresh()
-    ref = ActiveFTCController(ref0.model, ref0.allocator.config, ref0.dt_s,
-                              fdi=dataclasses.replace(DEFAULT_FDI, **fdi_changes), actuator=ref0.actuator,
-                              accel_filter=ref0.accel_filter, thresholds_rad=ref0.thresholds_rad)
-    ref.reset(*make_fresh.reset_args)
-    rows = []
-    for m, cmd, _, _ in steps:
-        o = ref.step(m, cmd)
-        rows.append((m.t_s, ref.last_residual.copy(), o.surf_cmd_rad.copy(), o.diagnostics["fault_est_aileron_deg"]))
-    return ref, rows
+        kw.update(analyzer_tolerance_rad=variant["analyzer_tol_rad"], analyzer_confirmation_s=0.05)
+    fdi = {k: v for k, v in variant.items() if k not in ("reallocation", "thresholds_deg", "analyzer_tol_rad")}
+    a = _replay(_make(make_fresh, fdi_changes=fdi, **kw), steps)
+    b = _replay(_make(make_fresh, engine="python", fdi_changes=fdi, **kw), steps)
+    du, _, mism, same_events = _compare(a, b)
+    assert du <= 1e-9 and mism == 0 and same_events
+    assert any(expect in e.text for r in a for e in r[1])
 
 
 @pytest.mark.jsbsim
@@ -359,26 +312,28 @@ def test_declared_surface_is_modelled_and_compensation_stays_on(recorded):
     differ from the seed's switch-off). With the setting off the residual keeps the stuck fault and the
     channel's compensation is off. Same inputs (recorded), open loop."""
     make_fresh, steps, _ = recorded["right_aileron_stuck"]
-    on, rows_on = _replay_reference(make_fresh, steps)
-    off, rows_off = _replay_reference(make_fresh, steps, compensate_after_declaration=False)
+    on = _make(make_fresh)
+    off = _make(make_fresh, fdi_changes={"compensate_after_declaration": False})
+    rows_on = [(m.t_s, r) for (m, *_), r in zip(steps, _replay(on, steps))]
+    rows_off = [(m.t_s, r) for (m, *_), r in zip(steps, _replay(off, steps))]
     t_decl = next(e.t_s for _, _, _, evs in steps for e in evs if e.kind == "failure_declared")
     for c in (on, off):
-        assert c._surf_failed == [False, True, False, False, False, False] and c._failed_ch[0]
-    assert on._comp_off == [False, False, False] and off._comp_off == [True, False, False]
-    after = [k for k, row in enumerate(rows_on) if row[0] > t_decl + 0.2]
+        assert c.failed_surfaces == ("aileron_right",) and c.failed_channels == ("aileron",)
+    assert on.compensation_off == () and off.compensation_off == ("aileron",)
+    after = [k for k, (t, _) in enumerate(rows_on) if t > t_decl + 0.2]
     assert len(after) > 50
-    r_on = np.array([rows_on[k][1][0] for k in after])
-    r_off = np.array([rows_off[k][1][0] for k in after])
+    r_on = np.array([rows_on[k][1][3][0] for k in after])
+    r_off = np.array([rows_off[k][1][3][0] for k in after])
     assert np.sqrt(np.mean(r_on ** 2)) < 0.25 * np.sqrt(np.mean(r_off ** 2))
     assert np.sqrt(np.mean(r_off ** 2)) > math.radians(2.0)  # the stuck surface still in the residual
-    du = max(float(np.max(np.abs(rows_on[k][2] - rows_off[k][2]))) for k in after)
+    du = max(float(np.max(np.abs(rows_on[k][1][0].surf_cmd_rad - rows_off[k][1][0].surf_cmd_rad))) for k in after)
     assert du > math.radians(0.1)
-    before = [k for k, row in enumerate(rows_on) if row[0] < t_decl]
-    assert all(np.array_equal(rows_on[k][2], rows_off[k][2]) for k in before)  # identical until then
+    before = [k for k, (t, _) in enumerate(rows_on) if t < t_decl]
+    assert all(np.array_equal(rows_on[k][1][0].surf_cmd_rad, rows_off[k][1][0].surf_cmd_rad) for k in before)
     # the reported estimate adds the declared surface's part back: it still shows the whole fault
-    late = [k for k, row in enumerate(rows_on) if row[0] > t_decl + 0.5]
-    fe_on = np.array([rows_on[k][3] for k in late])
-    fe_off = np.array([rows_off[k][3] for k in late])
+    late = [k for k, (t, _) in enumerate(rows_on) if t > t_decl + 0.5]
+    fe_on = np.array([rows_on[k][1][0].diagnostics["fault_est_aileron_deg"] for k in late])
+    fe_off = np.array([rows_off[k][1][0].diagnostics["fault_est_aileron_deg"] for k in late])
     assert np.median(np.abs(fe_off)) > 2.0
     assert np.median(np.abs(fe_on - fe_off)) < 0.2 * np.median(np.abs(fe_off))
 
@@ -388,26 +343,13 @@ def test_no_surface_departs_keeps_the_seed_switch_off(recorded):
     """Algorithm 1 declares the aileron channel while no surface departs by the mismatch (1 rad): the
     seed's rule holds with compensate_after_declaration on: compensation off, nothing reallocated."""
     make_fresh, steps, _ = recorded["right_aileron_stuck"]
-    ref0 = make_fresh()
-    import dataclasses
+    c = _make(make_fresh, fdi_changes={"surface_mismatch_rad": 1.0}, analyzer_tolerance_rad=1e-4,
+              analyzer_confirmation_s=0.05)
+    assert c.fdi.compensate_after_declaration
+    _replay(c, steps)
+    assert c.failed_channels == ("aileron",) and c.compensation_off == ("aileron",)
+    assert c.failed_surfaces == ()
 
-    from aftc_flight.controllers.active_ftc import ActiveFTCController
-    from aftc_flight.controllers.defaults import DEFAULT_FDI
-
-    fdi = dataclasses.replace(DEFAULT_FDI, surface_mismatch_rad=1.0)
-    assert fdi.compensate_after_declaration
-    ref = ActiveFTCController(ref0.model, ref0.allocator.config, ref0.dt_s, fdi=fdi, actuator=ref0.actuator,
-                              accel_filter=ref0.accel_filter, thresholds_rad=ref0.thresholds_rad)
-    ref.reset(*make_fresh.reset_args)
-    ref.analyzer = FaultAnalyzer(np.full(3, 1e-4), 0.05, ref.dt_s,
-                                 on_failure=lambda i, t: ref._pending.append(i), names=ref.channels)
-    for m, cmd, _, _ in steps:
-        ref.step(m, cmd)
-    assert ref._failed_ch[0] and ref._comp_off[0]
-    assert not any(ref._surf_failed) and not ref.allocator.reconfigured
-
-
-@pytest.mark.jsbsim
 
 @pytest.mark.jsbsim
 @pytest.mark.parametrize("keep", [True, False])
@@ -415,36 +357,19 @@ def test_analyzer_on_an_already_declared_surface(recorded, keep):
     """Algorithm 1 (tolerance 1e-9 rad, 1.0 s: later than the position monitor's 0.5 s) declares the
     aileron channel after aileron_right was declared: with compensate_after_declaration the channel
     keeps its compensation (its fault is the declared surface's, now modelled), without it stays off.
-    Kernel and reference: same commands, flags and Events."""
-    import dataclasses
-
-    from aftc_flight.controllers.active_ftc import ActiveFTCController
-    from aftc_flight.controllers.defaults import DEFAULT_FDI
-    from aftc_flight.fast.ftc_kernel import CompiledActiveFTC
+    No second declaration Event; both engines the same."""
+    from aftc_flight.controllers import ftc_kernel as F
 
     make_fresh, steps, _ = recorded["right_aileron_stuck"]
-    ref0 = make_fresh()
-    fdi = dataclasses.replace(DEFAULT_FDI, compensate_after_declaration=keep)
-    kw = dict(fdi=fdi, actuator=ref0.actuator, accel_filter=ref0.accel_filter, thresholds_rad=ref0.thresholds_rad)
-    ctrls = []
-    for _ in range(2):
-        c = ActiveFTCController(ref0.model, ref0.allocator.config, ref0.dt_s, **kw)
-        c.reset(*make_fresh.reset_args)
-        c.analyzer = FaultAnalyzer(np.full(3, 1e-9), 1.0, c.dt_s,
-                                   on_failure=lambda i, t, c=c: (c._pending.append(i), hits.append(t)),
-                                   names=c.channels)
-        ctrls.append(c)
-    hits: list = []
-    ref, got = ctrls[0], CompiledActiveFTC.from_controller(ctrls[1])
-    du = 0.0
-    ev_ref, ev_got = [], []
-    for m, cmd, _, _ in steps:
-        a, b = ref.step(m, cmd), got.step(m, cmd)
-        du = max(du, float(np.max(np.abs(a.surf_cmd_rad - b.surf_cmd_rad))))
-        ev_ref += ref.pop_events()
-        ev_got += got.pop_events()
-    t_decl = [e.t_s for e in ev_ref if e.kind == "failure_declared"]
+    kw = dict(fdi_changes={"compensate_after_declaration": keep}, analyzer_tolerance_rad=1e-9,
+              analyzer_confirmation_s=1.0)
+    c = _make(make_fresh, **kw)
+    a = _replay(c, steps)
+    b = _replay(_make(make_fresh, engine="python", **kw), steps)
+    hits = [m.t_s for (m, *_), r in zip(steps, a) if r[2][F.F_AN_RESULT] == F.AN_ALREADY]
+    t_decl = [e.t_s for r in a for e in r[1] if e.kind == "failure_declared"]
     assert len(t_decl) == 1 and hits and hits[0] > t_decl[0]  # the analyzer came second, no new Event
-    assert ref._failed_ch[0] and ref._surf_failed[1]
-    assert ref._comp_off == [not keep, False, False]
-    assert du <= 1e-9 and ev_got == ev_ref
+    assert c.failed_channels == ("aileron",) and c.failed_surfaces == ("aileron_right",)
+    assert c.compensation_off == (() if keep else ("aileron",))
+    du, _, mism, same_events = _compare(a, b)
+    assert du <= 1e-9 and mism == 0 and same_events

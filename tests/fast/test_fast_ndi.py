@@ -1,4 +1,4 @@
-"""Compiled NDI kernels (aftc_flight.fast.ndi_kernel) against the Python reference classes.
+"""Compiled NDI kernels (aftc_flight.controllers.ndi_kernel) against the Python reference classes.
 
 Every block on >= 200 seeded random realistic inputs (tolerance ~1e-12), and ndi_step against
 NDIController.step over Measured/FlightCommand sequences recorded from real JSBSim runs.
@@ -21,8 +21,8 @@ from aftc_flight.controllers.filters import ActuatorModel
 from aftc_flight.controllers.interface import FlightCommand, Measured
 from aftc_flight.controllers.laws import inner_ndi_virtual
 from aftc_flight.controllers.ndi import NDIController
-from aftc_flight.fast import layout as L
-from aftc_flight.fast import ndi_kernel as K
+from aftc_flight.controllers import layout as L
+from aftc_flight.controllers import ndi_kernel as K
 from aftc_flight.flight.onboard import AirframeOnboard
 
 D2R = math.pi / 180.0
@@ -236,7 +236,7 @@ def test_solvers_match_reference():
 def test_small_linear_algebra_matches_numpy():
     """pinv_psd / lstsq_min_norm vs numpy's SVD-based pinv / lstsq, full-rank and rank-deficient;
     the error bound is a few eps x the condition number (both are backward stable)."""
-    from aftc_flight.fast import alloc_kernel as A
+    from aftc_flight.controllers import alloc_kernel as A
     rng = np.random.default_rng(55)
     eps = np.finfo(float).eps
     for k in range(N):
@@ -575,24 +575,19 @@ def test_ndi_step_over_recorded_loss_of_control():
 
 
 def test_pack_ndi_of_active_ftc_gives_its_ndi_part(model):
-    """pack_ndi on an ActiveFTCController (subclass): its rate_command/throttle and the allocator."""
+    """pack_ndi on an ActiveFTCController (subclass): its rate_command/throttle."""
     from aftc_flight.controllers.active_ftc import ActiveFTCController
     rng = np.random.default_rng(141)
     act = ActiveFTCController(model, alloc_config(), DT, actuator=(0.0424, 0.02, 250 * D2R))
     act.reset(rand_measured(rng), np.zeros(6), 0.37)
     p, s = K.pack_ndi(act)
     assert s[K.S_THR_TRIM] == 0.37
-    pa_act, sa_act = K.pack_actuator(act.act_model)
     wc = np.empty(3)
-    y = np.empty(6)
     for k in range(60):
         m, cmd = rand_measured(rng, k * DT), rand_command(rng)
         K.rate_command(p, s, K.pack_measured(m), K.pack_command(cmd), wc)
         assert close(wc, act.rate_command(m, cmd))
         assert close(K.throttle(p, s, K.pack_measured(m), K.pack_command(cmd)), act.throttle(m, cmd))
-        x = rng.normal(0.0, 0.2, 6)
-        K.actuator_step(pa_act, sa_act, x, y)
-        assert close(y, act.act_model.step(x), rtol=1e-13, atol=1e-15)
 
 
 def test_ndi_reset_equals_packing_a_reset_controller(model):

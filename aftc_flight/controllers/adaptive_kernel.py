@@ -60,7 +60,7 @@ def pack_adaptive(ctrl) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]
     TypeError
         Not an AdaptiveFTCController.
     """
-    from ..controllers.adaptive import AdaptiveFTCController
+    from .adaptive import AdaptiveFTCController
     if not isinstance(ctrl, AdaptiveFTCController):
         raise TypeError(f"pack_adaptive needs an AdaptiveFTCController, got {type(ctrl).__name__}")
     pn, sn = nk.pack_ndi(ctrl)

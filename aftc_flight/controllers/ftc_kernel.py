@@ -1,27 +1,26 @@
 r"""Compiled active FTC: NDI + NNAS actuator FDI + compensation + reallocation in one numba call per step.
 
-:func:`active_ftc_step` does exactly what
-:meth:`aftc_flight.controllers.active_ftc.ActiveFTCController.step` does, in the same order (the
-Python class is the reference; equivalence to rounding on recorded JSBSim inputs is tested in
-``tests/fast/test_fast_ftc.py``):
+:func:`active_ftc_step` is the active FTC of :mod:`aftc_flight.controllers.active_ftc` (whose module
+docstring states steps 1-11 and their equations; the class there is the shell that sets these arrays
+up and turns the flags into Events). In order:
 
 1. outer loop (4.26)–(4.27) and onboard model f_in, B (4.22) (:mod:`.ndi_kernel`);
 2. residual (4.20) :math:`r = g_{in}^{-1}(\dot\omega - f_{in} - B u_m)` with the onboard actuator
    model's output :math:`u_m` (4.30) (a declared surface at its measured position when
-   ``Pf[PF_COMP_AFTER]``, step 8 of the reference), synchronized filtering of the prediction when the
+   ``Pf[PF_COMP_AFTER]``, step 8 of :mod:`.active_ftc`), synchronized filtering of the prediction when the
    angular accelerations are a filtered gyro derivative, and the remaining fault ρ against the nominal
    (uncompensated) actuator model;
 3. NNAS (3.3)–(3.26) on r (:func:`aftc_flight.core.nnas.nnas_bank_update`), first-order detection
    filters of M and ρ, detector (:func:`aftc_flight.core.detection.detector_step`);
-4. surface monitor (step 6 of the reference), gain monitor (step 7), alarm bookkeeping;
+4. surface monitor (step 6), gain monitor (step 7), alarm bookkeeping;
 5. fault analyzer, seed Algorithm 1 (:func:`aftc_flight.core.analyzer.analyzer_step`) with the
    reconfiguration;
 6. compensation (4.29) with the actuator lead, the ganged allocation (4.23) or the reconfigured
    allocator, both actuator models, the airspeed loop.
 
-Everything Python needs to produce the same :class:`~aftc_flight.runtime.Event` objects as the
-reference is written into ``flags`` (:data:`N_FLAGS` floats, layout below);
-:meth:`CompiledActiveFTC.events_from_flags` turns them into the Events, and needs to be called only
+Everything Python needs to produce the :class:`~aftc_flight.runtime.Event` objects of a step is
+written into ``flags`` (:data:`N_FLAGS` floats, layout below);
+:func:`events_from_flags` turns them into the Events, and needs to be called only
 when ``flags[F_ANY] != 0``.
 
 Parameter array ``Pf`` (:data:`N_PF`, read only)
@@ -51,9 +50,9 @@ Parameter array ``Pf`` (:data:`N_PF`, read only)
 ``PF_AN``          116     fault analyzer (4)
 ``PF_SYNC``        120     sync filter coefficients (6)
 ``PF_SACT_LEN``    126     length of one actuator-model state
-``PF_COMP_AFTER``  127     1.0: ``FDISettings.compensate_after_declaration`` (step 8 of the reference)
+``PF_COMP_AFTER``  127     1.0: ``FDISettings.compensate_after_declaration`` (step 8 of :mod:`.active_ftc`)
 ``PF_UNUSED``      128     not used (kept so the layout does not move)
-``PF_U_HOLD``      129     command of a declared surface: its trim (6, step 9 of the reference)
+``PF_U_HOLD``      129     command of a declared surface: its trim (6, step 9)
 ``PF_READMIT_N``   135     frames in band that re-admit a declared surface (0: never, last command frozen)
 ``PF_READMIT_RAD`` 136     band of the filtered position residual for re-admission (rad)
 ``PF_READMIT_MAX`` 137     re-admissions allowed per surface
@@ -148,15 +147,14 @@ import math
 
 import numpy as np
 
-from ..controllers.interface import ControlOutput, FlightCommand, Measured
 from ..core.analyzer import analyzer_params_view, analyzer_state_view, analyzer_step
 from ..core.detection import detector_params_view, detector_state_view, detector_step
 from ..core.nnas import nnas_bank_update, nnas_params_size, nnas_params_view, nnas_state_size, nnas_state_view
 from ..jit import kernel
 from ..runtime import Event
-from . import fdi_kernel as fk
+from . import sync_kernel as fk
 from . import ndi_kernel as nk
-from .layout import (M_AGE, M_PDOT, M_SURF, N_CMD, N_MEAS, N_OUT, N_SURF, O_ALARM, O_FAILED, O_FAULT_EST,
+from .layout import (M_AGE, M_PDOT, M_SURF, N_SURF, O_ALARM, O_FAILED, O_FAULT_EST,
                      O_RESIDUAL, O_SURF, O_THROTTLE, O_WCMD)
 
 RAD2DEG = 180.0 / math.pi
@@ -294,32 +292,49 @@ AN_NONE, AN_NO_REALLOC, AN_DECLARED, AN_ALREADY = 0, 1, 2, 3
 ERR_NNAS, ERR_DETECTOR, ERR_COMPENSATE, ERR_SURF_DETECTOR, ERR_GAIN_DETECTOR = 1, 2, 3, 4, 5
 
 
-# ------------------------------------------------------------------ packing (Python side)
-def pack_active_ftc(ctrl) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """``(Pn, Sn, Pf, Sf)`` of a Python :class:`~aftc_flight.controllers.active_ftc.ActiveFTCController`
-    in its current state (normally right after ``reset()``); ``Pn, Sn`` from :func:`.ndi_kernel.pack_ndi`.
+# ------------------------------------------------------------------ set-up (Python side)
+def build_buffers(ctrl, u0: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``(Pf, Sf)`` of an :class:`~aftc_flight.controllers.active_ftc.ActiveFTCController`'s configuration
+    (``fdi``, ``dt_s``, ``actuator``, ``accel_filter``, ``thresholds_rad``, ``persistence_s``,
+    ``clear_fraction``, ``reallocation``, ``analyzer_tolerance_rad``, ``analyzer_confirmation_s``,
+    ``allocator``, ``channels``, ``engine``) with the surfaces at
+    ``u0`` (rad): the initial state of a flight.
 
     Raises
     ------
-    TypeError
-        Not an ActiveFTCController.
     ValueError
-        A configuration the kernel does not cover (channel count, surface count, NNAS m/n).
+        A configuration the kernel does not cover (channel or surface count).
     """
-    from ..controllers.active_ftc import ActiveFTCController
-    if not isinstance(ctrl, ActiveFTCController):
-        raise TypeError(f"pack_active_ftc needs an ActiveFTCController, got {type(ctrl).__name__}")
-    n = len(ctrl.allocator.config.surfaces)
+    from ..core import Detector, NNASBank, NNASConfig
+    from ..core.analyzer import FaultAnalyzer
+    from .filters import ActuatorModel, SyncFilter
+
+    cfg = ctrl.allocator.config
+    n = len(cfg.surfaces)
     if n != N_SURF or len(ctrl.channels) != 3:
         raise ValueError(f"compiled active FTC needs 3 channels and {N_SURF} surfaces, "
                          f"got {len(ctrl.channels)} and {n}")
-    pn, sn = nk.pack_ndi(ctrl)
-    fdi, dt = ctrl.fdi, ctrl.dt_s
-    pa_act, sa_cmd = nk.pack_actuator(ctrl.act_model)
-    pa_nom, sa_nom = nk.pack_actuator(ctrl.act_nominal)
-    if not np.array_equal(pa_act, pa_nom):
-        raise ValueError("compiled active FTC: the two onboard actuator models differ")
-    lact = sa_cmd.shape[0]
+    fdi, dt, eng = ctrl.fdi, float(ctrl.dt_s), ctrl.engine
+    u0 = np.asarray(u0, dtype=float)
+    rate = float(ctrl.actuator[2]) if len(ctrl.actuator) > 2 and ctrl.actuator[2] is not None else None
+    act = ActuatorModel(ctrl.actuator[0], ctrl.actuator[1], dt, n, cfg.u_min_rad, cfg.u_max_rad, u0, rate)
+    pa_act, sa_act = nk.pack_actuator(act)
+    lact = sa_act.shape[0]
+    nnas = NNASBank([NNASConfig(m=1, n=1, theta0=fdi.theta0, P0=fdi.P0, R0=fdi.R0, eta=fdi.eta, Q=fdi.Q)] * 3,
+                    engine=eng)
+    det = Detector(ctrl.thresholds_rad, ctrl.persistence_s, ctrl.clear_fraction, dt, names=ctrl.channels,
+                   engine=eng)
+    gdet = Detector(np.array([x if x is not None else 1e9 for x in fdi.gain_thresholds]),  # None: off
+                    ctrl.persistence_s, ctrl.clear_fraction, dt, names=ctrl.channels, engine=eng)
+    sdet = Detector(np.full(n, fdi.surface_alarm_rad), ctrl.persistence_s, ctrl.clear_fraction, dt,
+                    names=cfg.surfaces, engine=eng)
+    an = FaultAnalyzer(ctrl.analyzer_tolerance_rad, ctrl.analyzer_confirmation_s, dt, names=ctrl.channels,
+                       engine=eng)
+    sync = SyncFilter(ctrl.accel_filter, dt, 6) if ctrl.accel_filter else None
+    p_sy, s_sy = fk.pack_sync(sync, 6)
+    t = np.asarray(ctrl.allocator.ganging, dtype=float)
+    surf_ch = [int(np.argmax(np.abs(t[j]))) if np.any(t[j] != 0) else -1 for j in range(n)]
+    nd = int(round(fdi.delay_max_s / dt)) + 1 if fdi.delay_max_s > 0 else 0
     pf = np.zeros(N_PF)
     pf[PF_DT] = dt
     pf[PF_A_DET] = dt / (fdi.detection_filter_s + dt)
@@ -332,89 +347,84 @@ def pack_active_ftc(ctrl) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarra
     pf[PF_GAIN_W] = (1.0 - dt / fdi.gain_window_s) if fdi.gain_window_s > 0 else 0.0
     pf[PF_XMIN2] = fdi.gain_min_deflection_rad ** 2
     pf[PF_MISMATCH] = fdi.surface_mismatch_rad
-    pf[PF_FAIL_FRAMES] = ctrl._fail_frames
+    pf[PF_FAIL_FRAMES] = int(round((fdi.compensation_window_s + fdi.failure_persistence_s) / dt))
     pf[PF_REALLOC] = 1.0 if ctrl.reallocation else 0.0
-    pf[PF_HAS_SYNC] = 1.0 if ctrl._sync is not None else 0.0
-    pf[PF_TPINV:PF_TPINV + 18] = np.asarray(ctrl._t_pinv, dtype=float).ravel()
-    pf[PF_SURF_CH:PF_SURF_CH + 6] = ctrl._surf_ch
-    pf[PF_T:PF_T + 18] = np.asarray(ctrl.allocator.ganging, dtype=float).ravel()
-    if ctrl.nnas.dims != (3, 1, 1):
-        raise ValueError(f"compiled active FTC needs 3 NNAS channels with m = n = 1, got {ctrl.nnas.dims}")
-    p_sy, s_sy = fk.pack_sync(ctrl._sync, 6)
-    pf[PF_NNAS:PF_NNAS + N_PNNAS] = ctrl.nnas.params_buffer
-    pf[PF_DET:PF_DET + 9] = ctrl.detector.params_buffer
-    pf[PF_GDET:PF_GDET + 9] = ctrl._gain_detector.params_buffer
-    pf[PF_SDET:PF_SDET + 18] = ctrl._surf_detector.params_buffer
-    pf[PF_AN:PF_AN + 4] = ctrl.analyzer.params_buffer
+    pf[PF_HAS_SYNC] = 1.0 if sync is not None else 0.0
+    pf[PF_TPINV:PF_TPINV + 18] = np.linalg.pinv(t).ravel()
+    pf[PF_SURF_CH:PF_SURF_CH + 6] = surf_ch
+    pf[PF_T:PF_T + 18] = t.ravel()
+    pf[PF_NNAS:PF_NNAS + N_PNNAS] = nnas.params_buffer
+    pf[PF_DET:PF_DET + 9] = det.params_buffer
+    pf[PF_GDET:PF_GDET + 9] = gdet.params_buffer
+    pf[PF_SDET:PF_SDET + 18] = sdet.params_buffer
+    pf[PF_AN:PF_AN + 4] = an.params_buffer
     pf[PF_SYNC:PF_SYNC + 6] = p_sy
     pf[PF_SACT_LEN] = lact
     pf[PF_COMP_AFTER] = 1.0 if fdi.compensate_after_declaration else 0.0
-    pf[PF_U_HOLD:PF_U_HOLD + 6] = ctrl._u_hold
-    pf[PF_READMIT_N] = ctrl._readmit_frames
+    pf[PF_U_HOLD:PF_U_HOLD + 6] = u0  # command of a declared surface: its trim (step 9)
+    pf[PF_READMIT_N] = int(round(fdi.readmit_s / dt))
     pf[PF_READMIT_RAD] = fdi.readmit_rad
     pf[PF_READMIT_MAX] = fdi.readmit_max
-    pf[PF_STALE_N] = ctrl._stale_frames
-    nd = ctrl._dly_rows
+    pf[PF_STALE_N] = int(round(fdi.stale_settle_s / dt))
     pf[PF_DLY_ROWS] = nd
     if nd:
-        pf[PF_DLY_W] = ctrl._dly_w
+        pf[PF_DLY_W] = 1.0 - dt / fdi.delay_window_s
         pf[PF_DLY_RATIO] = fdi.delay_ratio
-        pf[PF_DLY_MIN_MS] = ctrl._dly_min_ms
-        pf[PF_DLY_PERS] = ctrl._dly_pers
+        pf[PF_DLY_MIN_MS] = (fdi.delay_min_rate_radps * dt) ** 2
+        pf[PF_DLY_PERS] = int(round(fdi.delay_persistence_s / dt))
     pf[PF_ACT:PF_ACT + pa_act.shape[0]] = pa_act
     sf = np.zeros(N_SF_BASE + 2 * lact + (DL_RING + 4 * nd * N_SURF if nd else 0))
-    sf[SF_NNAS:SF_NNAS + N_SNNAS] = ctrl.nnas.state_buffer
-    sf[SF_DET:SF_DET + 9] = ctrl.detector.state_buffer
-    sf[SF_GDET:SF_GDET + 9] = ctrl._gain_detector.state_buffer
-    sf[SF_SDET:SF_SDET + 18] = ctrl._surf_detector.state_buffer
-    sf[SF_AN:SF_AN + 9] = ctrl.analyzer.state_buffer
+    sf[SF_NNAS:SF_NNAS + N_SNNAS] = nnas.state_buffer
+    sf[SF_DET:SF_DET + 9] = det.state_buffer
+    sf[SF_GDET:SF_GDET + 9] = gdet.state_buffer
+    sf[SF_SDET:SF_SDET + 18] = sdet.state_buffer
+    sf[SF_AN:SF_AN + 9] = an.state_buffer
     sf[SF_SYNC:SF_SYNC + 19] = s_sy
-    sf[SF_PRIMED] = 1.0 if ctrl._primed else 0.0
-    sf[SF_FAILED_CH:SF_FAILED_CH + 3] = ctrl._failed_ch
-    sf[SF_M_PREV:SF_M_PREV + 3] = ctrl._m_prev
-    sf[SF_M_DET:SF_M_DET + 3] = ctrl._m_det
-    sf[SF_RHO_DET:SF_RHO_DET + 3] = ctrl._rho_det
-    sf[SF_MDOT:SF_MDOT + 3] = ctrl._mdot
-    sf[SF_PREV_ALARM:SF_PREV_ALARM + 3] = ctrl._prev_alarm
-    sf[SF_E_CMD:SF_E_CMD + 6] = ctrl._e_cmd
-    sf[SF_E_NOM:SF_E_NOM + 6] = ctrl._e_nom
-    sf[SF_POS_COUNT:SF_POS_COUNT + 6] = ctrl._pos_count
-    sf[SF_SURF_ALARM:SF_SURF_ALARM + 6] = ctrl._surf_alarm
-    sf[SF_SURF_FAILED:SF_SURF_FAILED + 6] = ctrl._surf_failed
-    sf[SF_U_SENT:SF_U_SENT + 6] = ctrl._u_sent
-    sf[SF_SXY:SF_SXY + 3] = ctrl._sxy
-    sf[SF_SXX:SF_SXX + 3] = ctrl._sxx
-    sf[SF_GAIN_ERR:SF_GAIN_ERR + 3] = ctrl.gain_error
-    sf[SF_GAIN_ALARM:SF_GAIN_ALARM + 3] = ctrl._gain_alarm
-    sf[SF_U_MODEL:SF_U_MODEL + 6] = ctrl._u_model
-    sf[SF_U_NOM_MODEL:SF_U_NOM_MODEL + 6] = ctrl._u_nom_model
-    sf[SF_RESID:SF_RESID + 3] = ctrl.last_residual
-    sf[SF_COMP_OFF:SF_COMP_OFF + 3] = ctrl._comp_off
-    sf[SF_IN_BAND:SF_IN_BAND + 6] = ctrl._in_band
-    sf[SF_READMITS:SF_READMITS + 6] = ctrl._readmits
-    sf[SF_STALE:SF_STALE + 3] = ctrl._stale
-    sf[SF_ACT_CMD:SF_ACT_CMD + lact] = sa_cmd
-    sf[SF_ACT_CMD + lact:SF_ACT_CMD + 2 * lact] = sa_nom
+    sf[SF_U_SENT:SF_U_SENT + 6] = u0
+    sf[SF_U_MODEL:SF_U_MODEL + 6] = u0
+    sf[SF_U_NOM_MODEL:SF_U_NOM_MODEL + 6] = u0
+    sf[SF_ACT_CMD:SF_ACT_CMD + lact] = sa_act
+    sf[SF_ACT_CMD + lact:SF_ACT_CMD + 2 * lact] = sa_act
     if nd:
-        o = SF_ACT_CMD + 2 * lact
-        sf[o + DL_I] = ctrl._dly_i
-        sf[o + DL_PRIMED] = 0.0 if ctrl._dly_pprev is None else 1.0
-        if ctrl._dly_pprev is not None:
-            sf[o + DL_PPREV:o + DL_PPREV + 6] = ctrl._dly_pprev
-        sf[o + DL_HAT:o + DL_HAT + 6] = ctrl.delay_frames
-        sf[o + DL_CNT:o + DL_CNT + 6] = ctrl._dly_cnt
-        r = o + DL_RING
-        sf[r:r + nd * 6] = ctrl._dly_hm.ravel()
-        sf[r + nd * 6:r + 2 * nd * 6] = ctrl._dly_hn.ravel()
-        sf[r + 2 * nd * 6:r + 3 * nd * 6] = ctrl._dly_e.ravel()
-        sf[r + 3 * nd * 6:r + 4 * nd * 6] = ctrl._dly_hd.ravel()
-    return pn, sn, pf, sf
+        r = SF_ACT_CMD + 2 * lact + DL_RING
+        sf[r:r + nd * 6] = np.tile(u0, nd)
+        sf[r + nd * 6:r + 2 * nd * 6] = np.tile(u0, nd)
+    return pf, sf
+
+
+#: per-step state by name: (offset in ``Sf``, length)
+STATE_FIELDS = {
+    "primed": (SF_PRIMED, 1), "failed_ch": (SF_FAILED_CH, 3), "m_prev": (SF_M_PREV, 3), "m_det": (SF_M_DET, 3),
+    "rho_det": (SF_RHO_DET, 3), "mdot": (SF_MDOT, 3), "prev_alarm": (SF_PREV_ALARM, 3),
+    "e_cmd": (SF_E_CMD, 6), "e_nom": (SF_E_NOM, 6), "pos_count": (SF_POS_COUNT, 6),
+    "surf_alarm": (SF_SURF_ALARM, 6), "surf_failed": (SF_SURF_FAILED, 6), "u_sent": (SF_U_SENT, 6),
+    "sxy": (SF_SXY, 3), "sxx": (SF_SXX, 3), "gain_err": (SF_GAIN_ERR, 3), "gain_alarm": (SF_GAIN_ALARM, 3),
+    "u_model": (SF_U_MODEL, 6), "u_nom_model": (SF_U_NOM_MODEL, 6), "resid": (SF_RESID, 3),
+    "comp_off": (SF_COMP_OFF, 3), "in_band": (SF_IN_BAND, 6), "readmits": (SF_READMITS, 6),
+    "stale": (SF_STALE, 3),
+}
+
+
+def state_field(pf: np.ndarray, sf: np.ndarray, name: str) -> np.ndarray:
+    """View of the state entry ``name`` (:data:`STATE_FIELDS`) of ``Sf``."""
+    o, n = STATE_FIELDS[name]
+    return sf[o:o + n]
+
+
+def delay_state(pf: np.ndarray, sf: np.ndarray) -> dict[str, np.ndarray]:
+    """Views of the delay identification's state (step 11): ``hat`` (identified frames per surface) and
+    ``count`` (frames in a row accepted); zeros when the identification is off."""
+    nd = int(pf[PF_DLY_ROWS])
+    if not nd:
+        return {"hat": np.zeros(N_SURF), "count": np.zeros(N_SURF)}
+    o = SF_ACT_CMD + 2 * int(pf[PF_SACT_LEN])
+    return {"hat": sf[o + DL_HAT:o + DL_HAT + N_SURF], "count": sf[o + DL_CNT:o + DL_CNT + N_SURF]}
 
 
 # ------------------------------------------------------------------ the step
 @kernel
-def _surface_monitor(pf, sf, t_s, meas, alarms, flags):
-    r"""Step 6 of the reference (``ActiveFTCController._surface_monitor``): per-surface position
+def surface_monitor(pf, sf, t_s, meas, alarms, flags):
+    r"""Step 6 of :mod:`.active_ftc`: per-surface position
     residuals :math:`e_j = \delta_{j,meas} - \mathrm{act}(u_j)` and :math:`e^{nom}_j` through the
     onboard actuator model (4.30), low-passed like M; their detector ORs the channel alarm; both above
     the mismatch for the failure window flag the surface for declaration (done by the caller, in
@@ -457,8 +467,8 @@ def _surface_monitor(pf, sf, t_s, meas, alarms, flags):
 
 
 @kernel
-def _readmission(pf, sn, sf, flags):
-    """Step 9 of the reference (``ActiveFTCController._surface_monitor`` / ``_readmit_surface``): a
+def readmission(pf, sn, sf, flags):
+    """Step 9 of :mod:`.active_ftc`: a
     declared surface whose filtered position residual stayed under ``Pf[PF_READMIT_RAD]`` for
     ``Pf[PF_READMIT_N]`` frames goes back into the allocation (at most ``Pf[PF_READMIT_MAX]`` times)."""
     band = pf[PF_READMIT_RAD]
@@ -487,9 +497,9 @@ def _readmission(pf, sn, sf, flags):
 
 
 @kernel
-def _declare_surface(pn, pf, sn, sf, j, i, meas, flags):
-    """``ActiveFTCController._declare_surface``: surface j failed, channel i declared (its compensation
-    off unless ``Pf[PF_COMP_AFTER]``, step 8 of the reference), the allocator holds j at its measured
+def declare_surface(pn, pf, sn, sf, j, i, meas, flags):
+    """Surface j failed, channel i declared (its compensation
+    off unless ``Pf[PF_COMP_AFTER]``, step 8 of :mod:`.active_ftc`), the allocator holds j at its measured
     position, commanded to its trim (step 9; its last command frozen when re-admission is off)
     (:func:`.ndi_kernel.declare_failed`)."""
     sf[SF_SURF_FAILED + j] = 1.0
@@ -505,8 +515,8 @@ def _declare_surface(pn, pf, sn, sf, j, i, meas, flags):
 
 
 @kernel
-def _gain_monitor(pf, sf, t_s, est, alarms, flags):
-    r"""Step 7 (``ActiveFTCController._gain_monitor``): exponentially weighted least squares of the NNAS
+def gain_monitor(pf, sf, t_s, est, alarms, flags):
+    r"""Step 7 of :mod:`.active_ftc`: exponentially weighted least squares of the NNAS
     estimate on the channel deflection :math:`x = T^{+} u_m`,
 
     .. math:: \hat\theta_c = \frac{\sum_k w^{N-k} M_{c,k} x_{c,k}}{\sum_k w^{N-k} x_{c,k}^2},\quad w = 1 - \Delta t/T_w,
@@ -548,8 +558,8 @@ def _gain_monitor(pf, sf, t_s, est, alarms, flags):
 
 
 @kernel
-def _analyze(pn, sn, pf, sf, t_s, alarms, meas, flags):
-    """``ActiveFTCController._analyze``: Algorithm 1 on the filtered ρ (non-finite → 0), then the
+def analyze(pn, sn, pf, sf, t_s, alarms, meas, flags):
+    """Step 5 of :mod:`.active_ftc`: Algorithm 1 on the filtered ρ (non-finite → 0), then the
     reconfiguration of each newly declared channel: the surface of the channel that departs most from
     the actuator model is declared, unless none departs by the mismatch (compensation off only, the
     seed's rule); an already declared surface keeps the channel's compensation under ``PF_COMP_AFTER``."""
@@ -586,16 +596,25 @@ def _analyze(pn, sn, pf, sf, t_s, alarms, meas, flags):
             flags[F_AN_RESULT + i] = AN_ALREADY  # no Event
         else:
             flags[F_AN_RESULT + i] = AN_DECLARED
-            _declare_surface(pn, pf, sn, sf, j, i, meas, flags)
+            declare_surface(pn, pf, sn, sf, j, i, meas, flags)
 
 
 @kernel(_nrt=False)
-def _delay_identify(pf, sf, meas, flags):
-    """Step 11 of the reference (``ActiveFTCController._delay_identify``): the command-path delay per
-    surface from the position feedback; overwrites ``sf[SF_U_MODEL]``/``sf[SF_U_NOM_MODEL]`` with the
-    modelled positions of the identified delay for the rest of the step. Flat indexing and a ring of
-    the model's frame-to-frame changes (as the reference keeps): 0.13 µs per step for 37 lags where
-    2-D views took 0.55 µs."""
+def delay_identify(pf, sf, meas, flags):
+    r"""Step 11 of :mod:`.active_ftc`: identify a command-path transport delay per surface from the
+    position feedback.
+
+    The onboard actuator model (4.30) is time-invariant, so a surface whose command arrives
+    :math:`n` frames late sits where the model's output was :math:`n` frames ago. With
+    :math:`d_{n,j}(k) = \Delta\delta_{j,meas}(k) - \Delta u_{m,j}(k-n)` (frame-to-frame changes:
+    a bias, a ramp or a stuck surface shifts every candidate alike, only a delay lines one up),
+    :math:`E_{n,j} \leftarrow w E_{n,j} + d_{n,j}^2` over ``delay_window_s``; the delay is
+    :math:`\hat n_j = \arg\min_n E_{n,j}` (the first minimum) when :math:`E_{\hat n_j,j}` <
+    ``delay_ratio`` · :math:`E_{0,j}` and the no-delay mismatch :math:`E_{0,j}(1-w)` is at least
+    ``delay_min_rate_radps`` (RMS, per frame), else 0; it takes effect once it has been accepted for
+    ``delay_persistence_s`` in a row. For the rest of the step ``sf[SF_U_MODEL]``/``sf[SF_U_NOM_MODEL]``
+    hold the modelled positions (command sent and nominal) of :math:`\hat n_j` frames ago. Flat
+    indexing and a ring of the model's frame-to-frame changes (2-D views were four times slower)."""
     nd = int(pf[PF_DLY_ROWS])
     o = SF_ACT_CMD + 2 * int(pf[PF_SACT_LEN])
     hm = o + DL_RING              # ring of modelled positions (command sent), row-major R×6
@@ -686,20 +705,20 @@ def _delay_identify(pf, sf, meas, flags):
 
 @kernel
 def active_ftc_step(pn, sn, pf, sf, meas, cmd, out, flags):
-    r"""One step of the active FTC (``ActiveFTCController.step``, module docstring of
+    r"""One step of the active FTC (steps 1-11 of the module docstring of
     :mod:`aftc_flight.controllers.active_ftc`), seed eqs. (4.20) (residual), (3.3)–(3.26) (NNAS),
     (4.29) (compensation :math:`v = g_{in}^{-1}(\dot\omega_d - f_{in}) - M`), (4.23) (ganged inversion),
     (4.24)–(4.27) (NDI loops), (4.30) (actuator models) and Algorithm 1 (fault analyzer).
 
     Writes ``out`` (:mod:`.layout`: surfaces, throttle, rate commands, M, alarms, failed flags,
-    residual) and ``flags`` (module docstring). On ``flags[F_ERROR] != 0`` the step stopped where the
-    reference raises (``out`` is then incomplete); :class:`CompiledActiveFTC` raises the same error.
+    residual) and ``flags`` (module docstring). On ``flags[F_ERROR] != 0`` the step stopped on a
+    non-finite input (``out`` is then incomplete); the shell raises the error as one line.
     """
     for k in range(N_FLAGS):
         flags[k] = 0.0
     t_s = meas[0]
     if pf[PF_DLY_ROWS] > 0.0:
-        _delay_identify(pf, sf, meas, flags)
+        delay_identify(pf, sf, meas, flags)
     wc = sf[SF_TMP + T_WC:SF_TMP + T_WC + 3]
     nk.rate_command(pn, sn, meas, cmd, wc)
     f_in = sf[SF_TMP + T_F_IN:SF_TMP + T_F_IN + 3]
@@ -708,7 +727,7 @@ def active_ftc_step(pn, sn, pf, sf, meas, cmd, out, flags):
     g_in = sf[SF_TMP + T_G_IN:SF_TMP + T_G_IN + 9].reshape((3, 3))
     nk.ganged_gin(pn[nk.P_ALLOC:nk.P_ALLOC_END], b, g_in)
     # 1. residual (4.20) with the modelled surface positions, a declared surface at its measured
-    # position under PF_COMP_AFTER (step 8 of the reference)
+    # position under PF_COMP_AFTER (step 8 of :mod:`.active_ftc`)
     # matrix products through numba's BLAS call, the one numpy's ``@`` makes: same rounding
     bu = sf[SF_TMP + T_BU:SF_TMP + T_BU + 3]
     bn = sf[SF_TMP + T_BN:SF_TMP + T_BN + 3]
@@ -821,7 +840,7 @@ def active_ftc_step(pn, sn, pf, sf, meas, cmd, out, flags):
         return
     alarms[:] = dst.alarm
     if pf[PF_SURF_MON] != 0.0:
-        err = _surface_monitor(pf, sf, t_s, meas, alarms, flags)
+        err = surface_monitor(pf, sf, t_s, meas, alarms, flags)
         if err:
             flags[F_ERROR] = ERR_SURF_DETECTOR
             flags[F_ERROR_CH] = err - 1
@@ -830,11 +849,11 @@ def active_ftc_step(pn, sn, pf, sf, meas, cmd, out, flags):
             for j in range(N_SURF):
                 if sf[SF_POS_COUNT + j] >= pf[PF_FAIL_FRAMES] and sf[SF_SURF_FAILED + j] == 0.0:
                     flags[F_SURF_DECL + j] = 1.0
-                    _declare_surface(pn, pf, sn, sf, j, int(pf[PF_SURF_CH + j]), meas, flags)
+                    declare_surface(pn, pf, sn, sf, j, int(pf[PF_SURF_CH + j]), meas, flags)
             if pf[PF_READMIT_N] > 0.0:
-                _readmission(pf, sn, sf, flags)
+                readmission(pf, sn, sf, flags)
     if pf[PF_GAIN_ON] != 0.0:
-        err = _gain_monitor(pf, sf, t_s, est, alarms, flags)
+        err = gain_monitor(pf, sf, t_s, est, alarms, flags)
         if err:
             flags[F_ERROR] = ERR_GAIN_DETECTOR
             flags[F_ERROR_CH] = err - 1
@@ -860,7 +879,7 @@ def active_ftc_step(pn, sn, pf, sf, meas, cmd, out, flags):
         sf[SF_PREV_ALARM + i] = alarms[i]
     # 5. fault analyzer (Algorithm 1)
     if pf[PF_REALLOC] != 0.0:
-        _analyze(pn, sn, pf, sf, t_s, alarms, meas, flags)
+        analyze(pn, sn, pf, sf, t_s, alarms, meas, flags)
     # 4. compensation (4.29), with the actuator lead
     est_f = sf[SF_TMP + T_EST_F:SF_TMP + T_EST_F + 3]
     for i in range(3):
@@ -933,183 +952,73 @@ def active_ftc_step(pn, sn, pf, sf, meas, cmd, out, flags):
         out[O_RESIDUAL + i] = sf[SF_RESID + i]  # the residual, also where step 10 held the update
 
 
-# ------------------------------------------------------------------ Python drop-in
-class CompiledActiveFTC:
-    """Drop-in for :class:`~aftc_flight.controllers.active_ftc.ActiveFTCController` running
-    :func:`active_ftc_step`: same constructor arguments, ``reset``/``step``/``pop_events``, the same
-    diagnostics and the same :class:`~aftc_flight.runtime.Event` objects.
+# ------------------------------------------------------------------ Events
+def events_from_flags(t_s: float, flags, channels, surfaces, pf, fdi) -> list[Event]:
+    """The Events of one step from its ``flags``, in the order the step raised them (the values the
+    messages print are in ``flags``). Returns [] when ``flags[F_ANY] == 0``."""
+    if flags[F_ANY] == 0.0:
+        return []
+    ev: list[Event] = []
+    ch, surf = channels, surfaces
+    sch = [int(x) for x in pf[PF_SURF_CH:PF_SURF_CH + N_SURF]]
+    fl = flags.tolist()
+    t_s = float(t_s)
+    dt = float(pf[PF_DT])
+    for j in range(N_SURF):  # step 11 comes first in the step
+        c = ch[sch[j]] if sch[j] >= 0 else surf[j]
+        if fl[F_DLY_ON + j]:
+            ev.append(Event(t_s, "detection", f"{surf[j]} command path delayed by "
+                            f"{int(fl[F_DLY_ON + j]) * dt:.3f} s (position feedback)", c, "warning"))
+        elif fl[F_DLY_OFF + j]:
+            ev.append(Event(t_s, "clear", f"{surf[j]} command path delay cleared", c))
 
-    The Python reference object is kept (``self.reference``) for its configuration only; the
-    kernel's state lives in ``Pn, Sn, Pf, Sf``.
-    """
+    def declared(j: int, i: int, why: str) -> None:
+        c = ch[i] if i >= 0 else surf[j]
+        ev.append(Event(t_s, "failure_declared",
+                        f"{surf[j]} declared failed at {fl[F_SURF_POS + j] * RAD2DEG:.1f} deg "
+                        f"(channel {c}: {why})", c, "error"))
+        ev.append(Event(t_s, "reconfiguration",
+                        f"{surf[j]} removed from allocation, held as a known offset; "
+                        "demand reallocated to the remaining surfaces", c, "warning"))
 
-    name = "active-ftc"
-
-    def __init__(self, model, alloc, dt_s: float, gains=None, fdi=None, actuator: tuple = (0.0424, 0.02),
-                 accel_filter: tuple[float, float] | None = None, thresholds_rad: np.ndarray | None = None,
-                 persistence_s: float | None = None, clear_fraction: float | None = None,
-                 reallocation: bool = True) -> None:
-        from ..controllers.active_ftc import ActiveFTCController
-        from ..controllers.defaults import DEFAULT_FDI, DEFAULT_GAINS
-        self._init_from(ActiveFTCController(
-            model, alloc, dt_s, DEFAULT_GAINS if gains is None else gains, DEFAULT_FDI if fdi is None else fdi,
-            actuator, accel_filter, thresholds_rad, persistence_s, clear_fraction, reallocation))
-
-    @classmethod
-    def from_controller(cls, ctrl) -> "CompiledActiveFTC":
-        """Compiled twin of an ActiveFTCController in its current state (packed now; ``ctrl`` itself is
-        not advanced by :meth:`step`)."""
-        obj = cls.__new__(cls)
-        obj._init_from(ctrl)
-        return obj
-
-    def _init_from(self, ref) -> None:
-        self.reference = ref
-        self.model = ref.model
-        self.allocator = ref.allocator  # configuration only
-        self.dt_s = ref.dt_s
-        self.gains = ref.gains
-        self.fdi = ref.fdi
-        self.channels = tuple(ref.channels)
-        self.surfaces = tuple(ref.allocator.config.surfaces)
-        self.thresholds_rad = ref.thresholds_rad
-        self.persistence_s = ref.persistence_s
-        self.clear_fraction = ref.clear_fraction
-        self.actuator = ref.actuator
-        self.accel_filter = ref.accel_filter
-        self.reallocation = ref.reallocation
-        self.diagnostic_names = ref.diagnostic_names
-        self._diag_keys = ref._diag_keys
-        self.Pn, self.Sn, self.Pf, self.Sf = pack_active_ftc(ref)
-        self._meas = np.zeros(N_MEAS)
-        self._cmd = np.zeros(N_CMD)
-        self.out = np.zeros(N_OUT)
-        self.flags = np.zeros(N_FLAGS)
-        self.events: list[Event] = []
-
-    def reset(self, m: Measured, trim_surf_rad: np.ndarray, trim_throttle: float) -> None:
-        self.reference.reset(m, trim_surf_rad, trim_throttle)
-        self.Pn, self.Sn, self.Pf, self.Sf = pack_active_ftc(self.reference)
-        self.events = []
-
-    def pop_events(self) -> list[Event]:
-        ev, self.events = self.events, []
-        return ev
-
-    @property
-    def last_residual(self) -> np.ndarray:
-        return self.Sf[SF_RESID:SF_RESID + 3].copy()
-
-    @property
-    def gain_error(self) -> list[float]:
-        return self.Sf[SF_GAIN_ERR:SF_GAIN_ERR + 3].tolist()
-
-    @property
-    def failed_surfaces(self) -> tuple[str, ...]:
-        return tuple(s for j, s in enumerate(self.surfaces) if self.Sf[SF_SURF_FAILED + j])
-
-    def raise_for_flags(self, t_s: float, flags: np.ndarray) -> None:
-        """Raise the reference's ValueError when the kernel stopped on an error (``flags[F_ERROR]``);
-        reads ``flags`` only (the compiled loop may hold the state arrays elsewhere)."""
-        code = int(flags[F_ERROR])
-        if code == 0:
-            return
-        i = int(flags[F_ERROR_CH])
-        if code == ERR_NNAS:
-            raise ValueError(f"NNASBank.step_estimates: non-finite residual or state on channel {i} "
-                             f"(residual {float(flags[F_ERROR_VAL])!r})")
-        if code in (ERR_DETECTOR, ERR_SURF_DETECTOR, ERR_GAIN_DETECTOR):
-            name = (self.surfaces if code == ERR_SURF_DETECTOR else self.channels)[i]
-            raise ValueError(f"Detector.step: non-finite estimate on channel {name!r} at t={float(t_s)}")
-        raise ValueError("compensate_deflection: non-finite input")
-
-    def events_from_flags(self, t_s: float, meas, out, flags) -> list[Event]:
-        """The Events of one step from its ``flags`` (and ``out``), in the reference's order.
-
-        ``meas`` and ``out`` are accepted for the compiled loop's convenience (the values the messages
-        print are in ``flags``). Returns [] when ``flags[F_ANY] == 0``.
-        """
-        if flags[F_ANY] == 0.0:
-            return []
-        ev: list[Event] = []
-        ch, surf = self.channels, self.surfaces
-        sch = [int(x) for x in self.Pf[PF_SURF_CH:PF_SURF_CH + N_SURF]]
-        fl = flags.tolist()
-        t_s = float(t_s)
-        dt = float(self.Pf[PF_DT])
-        for j in range(N_SURF):  # step 11 comes first in the reference's step
-            c = ch[sch[j]] if sch[j] >= 0 else surf[j]
-            if fl[F_DLY_ON + j]:
-                ev.append(Event(t_s, "detection", f"{surf[j]} command path delayed by "
-                                f"{int(fl[F_DLY_ON + j]) * dt:.3f} s (position feedback)", c, "warning"))
-            elif fl[F_DLY_OFF + j]:
-                ev.append(Event(t_s, "clear", f"{surf[j]} command path delay cleared", c))
-
-        def declared(j: int, i: int, why: str) -> None:
-            c = ch[i] if i >= 0 else surf[j]
-            ev.append(Event(t_s, "failure_declared",
-                            f"{surf[j]} declared failed at {fl[F_SURF_POS + j] * RAD2DEG:.1f} deg "
-                            f"(channel {c}: {why})", c, "error"))
+    for j in range(N_SURF):
+        if fl[F_SURF_ON + j]:
+            i = sch[j]
+            ev.append(Event(t_s, "detection", f"{surf[j]} does not follow its command (position "
+                            f"residual {fl[F_SURF_E + j] * RAD2DEG:.2f} deg)",
+                            ch[i] if i >= 0 else None, "warning"))
+    for j in range(N_SURF):
+        if fl[F_SURF_DECL + j]:
+            declared(j, sch[j], "position feedback: it neither follows the command nor the compensation")
+    for j in range(N_SURF):
+        if fl[F_SURF_READMIT + j]:
+            i = sch[j]
             ev.append(Event(t_s, "reconfiguration",
-                            f"{surf[j]} removed from allocation, held as a known offset; "
-                            "demand reallocated to the remaining surfaces", c, "warning"))
-
-        for j in range(N_SURF):
-            if fl[F_SURF_ON + j]:
-                i = sch[j]
-                ev.append(Event(t_s, "detection", f"{surf[j]} does not follow its command (position "
-                                f"residual {fl[F_SURF_E + j] * RAD2DEG:.2f} deg)",
-                                ch[i] if i >= 0 else None, "warning"))
-        for j in range(N_SURF):
-            if fl[F_SURF_DECL + j]:
-                declared(j, sch[j], "position feedback: it neither follows the command nor the compensation")
-        for j in range(N_SURF):
-            if fl[F_SURF_READMIT + j]:
-                i = sch[j]
-                ev.append(Event(t_s, "reconfiguration",
-                                f"{surf[j]} re-admitted to the allocation: it has followed its command for "
-                                f"{self.fdi.readmit_s:.1f} s (re-admission {int(fl[F_SURF_READMIT + j])} of "
-                                f"{self.fdi.readmit_max})", ch[i] if i >= 0 else surf[j], "info"))
+                            f"{surf[j]} re-admitted to the allocation: it has followed its command for "
+                            f"{fdi.readmit_s:.1f} s (re-admission {int(fl[F_SURF_READMIT + j])} of "
+                            f"{fdi.readmit_max})", ch[i] if i >= 0 else surf[j], "info"))
+    for i in range(3):
+        if fl[F_GAIN_ON + i]:
+            ev.append(Event(t_s, "detection", f"{ch[i]} effectiveness "
+                            f"{100.0 * (1.0 + fl[F_GAIN_STAT + i]):.0f} % of the onboard model's "
+                            "(gain estimate)", ch[i], "warning"))
+    if fl[F_ISO]:
         for i in range(3):
-            if fl[F_GAIN_ON + i]:
-                ev.append(Event(t_s, "detection", f"{ch[i]} effectiveness "
-                                f"{100.0 * (1.0 + fl[F_GAIN_STAT + i]):.0f} % of the onboard model's "
-                                "(gain estimate)", ch[i], "warning"))
-        if fl[F_ISO]:
-            for i in range(3):
-                if fl[F_ALARM_ON + i]:
-                    ev.append(Event(t_s, "detection", f"fault alarm on {ch[i]} (|M| = "
-                                    f"{abs(fl[F_MDET + i]) * RAD2DEG:.2f} deg filtered)", ch[i], "warning"))
-                elif fl[F_ALARM_OFF + i]:
-                    ev.append(Event(t_s, "clear", f"alarm cleared on {ch[i]}", ch[i]))
-            mask = int(fl[F_ISO_MASK])
-            iso = sorted(ch[i] for i in range(3) if mask & (1 << i))
-            ev.append(Event(t_s, "isolation", "isolated: " + (", ".join(iso) or "none")))
-        for i in range(3):
-            res = int(fl[F_AN_RESULT + i])
-            if res == AN_NO_REALLOC:
-                ev.append(Event(t_s, "failure_declared",
-                                f"channel {ch[i]}: compensation did not cancel the fault, but no surface "
-                                "departs from its command; compensation switched off, no reallocation",
-                                ch[i], "error"))
-            elif res == AN_DECLARED:
-                declared(int(fl[F_AN_SURF + i]), i, "compensation did not cancel it")
-        return ev
-
-    def step(self, m: Measured, cmd: FlightCommand) -> ControlOutput:
-        """``ActiveFTCController.step`` through :func:`active_ftc_step`."""
-        out, flags = self.out, self.flags
-        meas = nk.pack_measured(m, self._meas)
-        active_ftc_step(self.Pn, self.Sn, self.Pf, self.Sf, meas, nk.pack_command(cmd, self._cmd), out, flags)
-        if flags[F_ANY] != 0.0 or flags[F_ERROR] != 0.0:
-            self.raise_for_flags(m.t_s, flags)
-            self.events.extend(self.events_from_flags(m.t_s, meas, out, flags))
-        ol = out.tolist()
-        diag = {"p_cmd_dps": ol[O_WCMD] * RAD2DEG, "q_cmd_dps": ol[O_WCMD + 1] * RAD2DEG,
-                "r_cmd_dps": ol[O_WCMD + 2] * RAD2DEG}
-        for i, (k_est, k_al, k_fl, k_r) in enumerate(self._diag_keys):
-            diag[k_est] = ol[O_FAULT_EST + i] * RAD2DEG
-            diag[k_al] = ol[O_ALARM + i]
-            diag[k_fl] = ol[O_FAILED + i]
-            diag[k_r] = ol[O_RESIDUAL + i] * RAD2DEG
-        return ControlOutput(out[O_SURF:O_SURF + N_SURF].copy(), ol[O_THROTTLE], diag)
+            if fl[F_ALARM_ON + i]:
+                ev.append(Event(t_s, "detection", f"fault alarm on {ch[i]} (|M| = "
+                                f"{abs(fl[F_MDET + i]) * RAD2DEG:.2f} deg filtered)", ch[i], "warning"))
+            elif fl[F_ALARM_OFF + i]:
+                ev.append(Event(t_s, "clear", f"alarm cleared on {ch[i]}", ch[i]))
+        mask = int(fl[F_ISO_MASK])
+        iso = sorted(ch[i] for i in range(3) if mask & (1 << i))
+        ev.append(Event(t_s, "isolation", "isolated: " + (", ".join(iso) or "none")))
+    for i in range(3):
+        res = int(fl[F_AN_RESULT + i])
+        if res == AN_NO_REALLOC:
+            ev.append(Event(t_s, "failure_declared",
+                            f"channel {ch[i]}: compensation did not cancel the fault, but no surface "
+                            "departs from its command; compensation switched off, no reallocation",
+                            ch[i], "error"))
+        elif res == AN_DECLARED:
+            declared(int(fl[F_AN_SURF + i]), i, "compensation did not cancel it")
+    return ev

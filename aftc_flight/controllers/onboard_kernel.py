@@ -25,11 +25,11 @@ name               index  content
 ``PM_G``           83     gravity used by f_out (m/s²)
 =================  =====  =======================================================================
 
-``N_PMODEL`` = 84. Measured inputs use the layout of :mod:`aftc_flight.fast.layout` (``meas``).
+``N_PMODEL`` = 84. Measured inputs use the layout of :mod:`aftc_flight.controllers.layout` (``meas``).
 
 The kernels allocate nothing and are compiled with ``_nrt=False`` (no reference counting: a numba
 function that holds array arguments across an opaque call pays two atomic operations per array,
-~10-15 ns each on a loaded 2-core VM; see :mod:`aftc_flight.fast.ndi_kernel`).
+~10-15 ns each on a loaded 2-core VM; see :mod:`aftc_flight.controllers.ndi_kernel`).
 """
 
 from __future__ import annotations
@@ -78,9 +78,8 @@ def pack_onboard(model) -> np.ndarray:
     TypeError
         For any other model (a kernel cannot call back into an arbitrary Python model).
     """
-    from ..airframe.onboard import OnboardModel
     inner = getattr(model, "model", model)
-    if not isinstance(inner, OnboardModel):
+    if not all(hasattr(inner, a) for a in ("_g_per_pa", "data", "mass_kg", "max_thrust_n")):
         raise TypeError(f"pack_onboard needs the airframe's OnboardModel (or AirframeOnboard), "
                         f"got {type(model).__name__}")
     if np.shape(inner._g_per_pa) != (3, N_SURF):

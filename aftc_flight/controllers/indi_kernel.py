@@ -35,7 +35,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..jit import kernel
-from . import fdi_kernel as fk
+from . import sync_kernel as fk
 from . import ndi_kernel as nk
 from .alloc_kernel import PA_CHLIM, redistributed_pinv
 from .layout import M_PDOT, N_SURF, O_SURF, O_THROTTLE, O_WCMD
@@ -66,7 +66,7 @@ def pack_indi(ctrl) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     ValueError
         Not reset (no actuator model yet), or a surface count other than the kernel's.
     """
-    from ..controllers.indi import INDIController
+    from .indi import INDIController
     if not isinstance(ctrl, INDIController):
         raise TypeError(f"pack_indi needs an INDIController, got {type(ctrl).__name__}")
     if ctrl._act is None:
@@ -203,7 +203,7 @@ class CompiledINDI:
         self.out = np.zeros(nk.N_OUT)
 
     def step(self, m, cmd):
-        from ..controllers.interface import ControlOutput
+        from .interface import ControlOutput
         meas = nk.pack_measured(m, self._meas)
         indi_step(self.Pn, self.Sn, self.Pi, self.Si, meas, nk.pack_command(cmd, self._cmd), self.out)
         o = self.out

@@ -14,7 +14,7 @@ Building blocks (for the composed active-FTC kernel, which calls them in the ord
 * :func:`actuator_step` — the onboard actuator model (4.30) of ``filters.ActuatorModel`` on its
   own parameter/state arrays from :func:`pack_actuator` (one pair per instance).
 
-Arrays (float64). ``meas``, ``cmd``, ``out``: :mod:`aftc_flight.fast.layout`.
+Arrays (float64). ``meas``, ``cmd``, ``out``: :mod:`aftc_flight.controllers.layout`.
 
 Speed: every kernel here allocates nothing and is compiled with ``_nrt=False`` (no reference
 counting). Measured on this 2-core VM: a numba function holding array arguments across a call
@@ -68,8 +68,8 @@ import math
 
 import numpy as np
 
-from ..controllers.defaults import DEFAULT_GAINS, FlightGains
-from ..controllers.interface import ControlOutput, FlightCommand, Measured
+from .defaults import DEFAULT_GAINS, FlightGains
+from .interface import ControlOutput, FlightCommand, Measured
 from ..jit import kernel
 from . import layout as L
 from .alloc_kernel import (N_PALLOC, N_SALLOC, alloc_reset, allocate, clip_float, declare_failed, readmit,
@@ -145,7 +145,7 @@ def pack_ndi(ctrl) -> tuple[np.ndarray, np.ndarray]:
     TypeError
         If ``ctrl`` is not an NDIController or its onboard model is not the airframe's.
     """
-    from ..controllers.ndi import NDIController
+    from .ndi import NDIController
     if isinstance(ctrl, CompiledNDI):
         return ctrl.P.copy(), ctrl.S.copy()
     if not isinstance(ctrl, NDIController):
@@ -436,7 +436,7 @@ class CompiledNDI:
     name = "ndi"
 
     def __init__(self, model, alloc, dt_s: float, gains: FlightGains = DEFAULT_GAINS) -> None:
-        from ..controllers.ndi import NDIController
+        from .ndi import NDIController
         self._init_from(NDIController(model, alloc, dt_s, gains))
 
     def _init_from(self, ref) -> None:
