@@ -694,6 +694,21 @@ def _campaign_from_args(args: argparse.Namespace) -> tuple[Any, Path]:
     return plan, out_dir
 
 
+def _campaign_warm_guess(args: argparse.Namespace) -> list[tuple[str, str, str]]:
+    """What the local workers should load before their first run (plant, controller, engine), guessed
+    from the command line (or the campaign.json of ``--resume``) without loading the scenarios."""
+    from aftc_flight.campaign.warmup import guess_items
+
+    try:
+        if args.resume:
+            doc = json.loads((Path(args.resume) / "campaign.json").read_text(encoding="utf-8"))
+            return guess_items([s["path"] for s in doc["sources"]], doc.get("controllers"),
+                               (doc.get("options") or {}).get("engine", "auto"))
+        return guess_items(list(args.scenarios), _controllers_option(args.controllers), args.engine)
+    except (OSError, ValueError, KeyError, TypeError, BadInput):
+        return []  # the plan reports what is wrong with these
+
+
 def cmd_campaign(args: argparse.Namespace, argv: Sequence[str]) -> int:
     """``aftc-flight campaign``: every scenario (or family member) × seed × controller, in this process or
     on a Dask cluster, persisted as each run ends, aggregated (:mod:`aftc_flight.campaign`)."""
@@ -710,8 +725,8 @@ def cmd_campaign(args: argparse.Namespace, argv: Sequence[str]) -> int:
     scheduler = args.scheduler or (configured_scheduler() if args.workers is None else None)
     workers = 1 if args.workers is None else args.workers
     mode = "scheduler" if scheduler else ("local" if workers > 1 else "process")
-    if mode == "local":
-        start_forkserver()  # the workers' imports happen there while the scenarios load here
+    if mode == "local":  # the workers' imports and kernel loading happen there while the scenarios load here
+        start_forkserver(_campaign_warm_guess(args))
     try:
         plan, out_dir = _campaign_from_args(args)
     except _RunnerMissing as exc:

@@ -62,18 +62,33 @@ def run_in_process(specs: Sequence[RunSpec], on_result: Callable[[dict[str, Any]
 # ------------------------------------------------------------------------------------------ clusters
 
 
-def start_forkserver() -> bool:
+def start_forkserver(warm: Sequence[tuple[str, str, str]] = ()) -> bool:
     """Start the multiprocessing forkserver with :data:`PRELOAD_MODULES` (in the background: it imports
-    them while this process goes on). False where there is no forkserver (not POSIX)."""
+    them while this process goes on) and, when ``warm`` names ``(plant, controller, engine)`` items,
+    :mod:`aftc_flight.campaign.warmup`, which flies two steps of each so that the kernels and the
+    aircraft are loaded before any worker is forked. False where there is no forkserver (not POSIX).
+    Only the first call of a process starts it (later calls change nothing)."""
     import multiprocessing as mp
 
     if "forkserver" not in mp.get_all_start_methods():
         return False
     from multiprocessing import forkserver
 
+    from .warmup import WARM_ENV, warm_spec
+
     ctx = mp.get_context("forkserver")
-    ctx.set_forkserver_preload(list(PRELOAD_MODULES))
-    forkserver.ensure_running()
+    preload = list(PRELOAD_MODULES) + (["aftc_flight.campaign.warmup"] if warm else [])
+    ctx.set_forkserver_preload(preload)
+    old = os.environ.get(WARM_ENV)
+    if warm:  # the forkserver inherits this process's environment when it starts
+        os.environ[WARM_ENV] = warm_spec(warm)
+    try:
+        forkserver.ensure_running()
+    finally:
+        if old is None:
+            os.environ.pop(WARM_ENV, None)
+        else:
+            os.environ[WARM_ENV] = old
     return True
 
 
@@ -120,6 +135,7 @@ class _ParentWatch:
 def local_cluster(n_workers: int) -> Iterator[Any]:
     """A client on a new ``LocalCluster`` of ``n_workers`` processes with one thread each (closed on exit)."""
     import dask
+    import distributed  # noqa: F401  (its configuration defaults before any dask.config.set)
 
     _quiet_distributed()
     method = "forkserver" if start_forkserver() else "spawn"
@@ -128,13 +144,15 @@ def local_cluster(n_workers: int) -> Iterator[Any]:
                           # one task at a time on a worker: a worker's death blames only the run it flew
                           "distributed.scheduler.worker-saturation": 1.0,
                           "distributed.worker.daemon": True,
+                          # no statistical profiler sampling the run's stack every 10 ms (nobody looks)
+                          "distributed.worker.profile.enabled": False,
                           "distributed.admin.tick.limit": "1h"}):
         from distributed import Client, LocalCluster, WorkerPlugin
 
         plugin = type("ParentWatch", (_ParentWatch, WorkerPlugin), {})(os.getpid())
         try:
             cluster = LocalCluster(n_workers=n_workers, threads_per_worker=1, processes=True,
-                                   dashboard_address=None, scheduler_kwargs={"dashboard": False},
+                                   dashboard_address="127.0.0.1:0", scheduler_kwargs={"dashboard": False},
                                    silence_logs=logging.CRITICAL, host="127.0.0.1")
         except Exception as exc:
             raise ClusterError(f"could not start {n_workers} local workers: {type(exc).__name__}: {exc}") from None
