@@ -3,18 +3,26 @@
 - ``python`` blocks run in a fresh interpreter from the checkout's top directory;
 - ``yaml`` blocks are scenarios: they load (beside a copy of the base files they extend);
 - ``bash`` blocks: every ``aftc-flight`` / ``python -m`` line runs (``--out`` into a temporary
-  directory, and a paced ``--speed`` flight cut to 2 s); the install lines of the first block are what
-  ``.ci/run`` executes verbatim.
+  directory, and a paced ``--speed`` flight cut to 2 s; globs expanded from the checkout, ``VAR=value``
+  prefixes set in the environment); the install lines of the first block are what ``.ci/run``
+  executes verbatim;
+- the cluster block (the one with ``dask scheduler``): its ``dask scheduler`` and ``dask worker`` lines
+  start in the background on 127.0.0.1 (HOST) and a free port (for 8786), then its campaign lines run
+  against them, in order.
 """
 
 from __future__ import annotations
 
+import glob
 import os
 import re
 import shlex
 import shutil
+import signal
+import socket
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import pytest
@@ -60,19 +68,39 @@ def test_yaml_block_is_a_valid_scenario(index, tmp_path):
     assert sc.name and sc.duration_s > 0
 
 
+def _lines(body: str) -> list[str]:
+    out = []
+    for line in body.splitlines():
+        line = line.split("  #", 1)[0].strip()
+        if line and not line.startswith("#"):
+            out.append(line)
+    return out
+
+
+def _is_cluster(body: str) -> bool:
+    return any(line.startswith("dask scheduler") for line in _lines(body))
+
+
 def _command_lines() -> list[str]:
-    lines = []
-    for body in _blocks("bash")[1:]:
-        for line in body.splitlines():
-            line = line.split("  #", 1)[0].strip()
-            if line and not line.startswith("#"):
-                lines.append(line)
-    return lines
+    return [line for body in _blocks("bash")[1:] if not _is_cluster(body) for line in _lines(body)]
 
 
-@pytest.mark.parametrize("line", _command_lines())
-def test_bash_block_command_runs(line, tmp_path):
-    argv = shlex.split(line)
+def _argv_env(line: str, tmp_path: Path) -> tuple[list[str], dict[str, str]]:
+    """A README line as argv and environment, as a shell would run it from the checkout."""
+    words = shlex.split(line)
+    env = dict(ENV)
+    env.pop("DASK_SCHEDULER_ADDRESS", None)  # only where the line sets it
+    while words and re.fullmatch(r"[A-Z_][A-Z0-9_]*=.*", words[0]):
+        key, value = words.pop(0).split("=", 1)
+        env[key] = value
+    argv = []
+    for w in words:
+        matches = sorted(glob.glob(w, root_dir=REPO)) if any(c in w for c in "*?[") else []
+        argv += matches or [w]
+    return _adapt(argv, tmp_path), env
+
+
+def _adapt(argv: list[str], tmp_path: Path) -> list[str]:
     if argv[0] == "aftc-flight":
         argv[0] = str(BIN / "aftc-flight")
         if argv[1] in ("run", "compare", "campaign"):
@@ -82,5 +110,48 @@ def test_bash_block_command_runs(line, tmp_path):
             argv += ["--duration", "2"]
     elif argv[0] == "python":
         argv[0] = sys.executable
-    proc = subprocess.run(argv, cwd=REPO, env=ENV, capture_output=True, text=True, timeout=600)
+    elif argv[0] == "dask":
+        argv[0] = str(BIN / "dask")
+    return argv
+
+
+@pytest.mark.parametrize("line", _command_lines())
+def test_bash_block_command_runs(line, tmp_path):
+    argv, env = _argv_env(line, tmp_path)
+    proc = subprocess.run(argv, cwd=REPO, env=env, capture_output=True, text=True, timeout=600)
     assert proc.returncode == 0, f"{line}\n{proc.stdout[-2000:]}\n{proc.stderr[-3000:]}"
+
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+@pytest.mark.parametrize("index", [i for i, b in enumerate(_blocks("bash")) if _is_cluster(b)])
+def test_cluster_block_runs(index, tmp_path):
+    pytest.importorskip("distributed")
+    port = str(_free_port())
+    body = _blocks("bash")[index].replace("HOST", "127.0.0.1").replace("8786", port)
+    background: list[subprocess.Popen] = []
+    try:
+        for i, line in enumerate(_lines(body)):
+            argv, env = _argv_env(line, tmp_path / f"line{i}")
+            if argv[1:2] == ["scheduler"]:
+                argv += ["--host", "127.0.0.1", "--no-dashboard"]
+            if argv[1:2] in (["scheduler"], ["worker"]):
+                background.append(subprocess.Popen(argv, cwd=REPO, env=env, stdout=subprocess.DEVNULL,
+                                                   stderr=subprocess.DEVNULL, start_new_session=True))
+                time.sleep(0.5)
+                assert background[-1].poll() is None, line
+                continue
+            proc = subprocess.run(argv, cwd=REPO, env=env, capture_output=True, text=True, timeout=600)
+            assert proc.returncode == 0, f"{line}\n{proc.stdout[-2000:]}\n{proc.stderr[-3000:]}"
+            assert f"scheduler tcp://127.0.0.1:{port}" in proc.stdout, proc.stdout  # flown on that cluster
+    finally:
+        for p in background:  # each in its own session: the worker processes of a nanny go with it
+            try:
+                os.killpg(p.pid, signal.SIGKILL)
+            except ProcessLookupError:
+                pass
+            p.wait(timeout=30)
