@@ -3,9 +3,11 @@
 :func:`fly_campaign` takes a :class:`Plan` (every run of the campaign, in its fixed order) and a campaign
 directory. Runs already in ``DIR/runs.jsonl`` (a resumed campaign) are kept as they are; the others are
 flown in this process, on a local cluster or on an existing one (:mod:`.execute`). Each finished run is
-appended to the log at once; ``campaign.json`` is rewritten every ``write_every_s`` seconds and at the
-end, when ``campaign.parquet`` and the plots are written too. A record is stored as its JSON text reads
-back, so a resumed campaign and an uninterrupted one hold identical records.
+appended to the log at once; ``campaign.json`` is rewritten every ``write_every_s`` seconds (or, when
+building it takes longer than a twentieth of that, twenty times as long as it took: the aggregates of a
+large campaign must not take the CPU the runs need) and at the end, when ``campaign.parquet`` and the
+plots are written too. A record is stored as its JSON text reads back, so a resumed campaign and an
+uninterrupted one hold identical records.
 """
 
 from __future__ import annotations
@@ -123,7 +125,7 @@ def fly_campaign(plan: Plan, out_dir: Path, *, mode: str, workers: int = 1, sche
         return doc
 
     progress = Progress(len(plan.specs), quiet=quiet, interval_s=progress_interval_s, done=reused)
-    last_write = [time.perf_counter()]
+    next_write = [time.perf_counter() + write_every_s]
     failure: str | None = None
     with RunLog(out_dir / RUNS_FILE) as log:
         def on_result(rec: dict[str, Any]) -> None:
@@ -143,9 +145,11 @@ def fly_campaign(plan: Plan, out_dir: Path, *, mode: str, workers: int = 1, sche
                                        f"{rec['status']}" + (f": {rec['message']}" if rec.get("message") else ""))
                 elif rec.get("status") == STATUS_INTERRUPTED:
                     records.setdefault(idx, {k: v for k, v in rec.items() if k not in MACHINE_FIELDS})
-                if time.perf_counter() - last_write[0] > write_every_s:
+                now = time.perf_counter()
+                if now > next_write[0]:
                     write("running")
-                    last_write[0] = time.perf_counter()
+                    done = time.perf_counter()
+                    next_write[0] = done + max(write_every_s, 20.0 * (done - now))
 
         with holding():
             write("running")
