@@ -94,7 +94,7 @@ def main(argv=None) -> None:
     cmds = np.array([nk.pack_command(c) for _, c in steps])
     c0 = make_fresh()
     pn0, sn0, pf0, sf0 = c0.Pn, c0.Sn.copy(), c0.Pf, c0.Sf.copy()
-    out = np.zeros(F.N_OUT)
+    out = np.zeros(c0.out.shape[0])
     flags = np.zeros(F.N_FLAGS)
 
     t0 = time.perf_counter()
@@ -131,9 +131,9 @@ def main(argv=None) -> None:
         return time.perf_counter() - t
 
     def uncompiled():
-        from aftc_flight.controllers.active_ftc import ActiveFTCController
+        from aftc_flight.flight import setup as flight_setup
         a, k = make_fresh.build_args
-        c = ActiveFTCController(*a, **{**k, "engine": "python"})
+        c = flight_setup.build_controller(*a, **{**k, "engine": "python"})
         c.reset(*make_fresh.reset_args)
         t = time.perf_counter()
         for m, cmd in steps:

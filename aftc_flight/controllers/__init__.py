@@ -10,9 +10,9 @@ AdaptiveFTCController                      RBF adaptive compensator, reconstruct
 INDIController                             incremental NDI inner loop (Sieberling et al. 2010)
 Allocator, AllocatorConfig                 ganged (seed 3x3) allocation; after a declared failure, per-surface
                                            bounded axis-prioritised WLS with the failed surface as an offset
-redistributed_pinv, weighted_pinv,         the allocation maths (pure functions)
-priority_wls, reganged_redistribute
-laws                                       module of pure NDI law functions (4.23)–(4.27), g_out, f_out
+ndi_kernel, indi_kernel, adaptive_kernel,  the numba kernels of the controllers (their one implementation;
+ftc_kernel, alloc_kernel, onboard_kernel   the classes above set them up and step them, compiled or with
+                                           ``engine="python"`` uncompiled); ``layout`` their array layout
 filters                                    lowpass2_coeffs, lag_coeffs, IIR, Delay, SyncFilter,
                                            ActuatorModel (4.30, with JSBSim's rate limit and order)
 defaults                                   FlightGains, AdaptiveGains, FDISettings: the plant's gains,
@@ -39,8 +39,7 @@ from typing import Any, Iterator
 
 from .active_ftc import ActiveFTCController
 from .adaptive import AdaptiveFTCController
-from .allocation import (Allocator, AllocatorConfig, priority_wls, reganged_redistribute, redistributed_pinv,
-                         weighted_pinv)
+from .allocation import Allocator, AllocatorConfig
 from .defaults import DEFAULT_ADAPTIVE, DEFAULT_FDI, DEFAULT_GAINS, AdaptiveGains, FDISettings, FlightGains
 from .indi import INDIController
 from .interface import ControlOutput, Controller, FlightCommand, Measured, OnboardModel
@@ -104,5 +103,5 @@ __all__ = [
     "ActiveFTCController", "AdaptiveFTCController", "Allocator", "AllocatorConfig", "CONTROLLERS",
     "ControlOutput", "Controller", "DEFAULT_ADAPTIVE", "DEFAULT_FDI", "DEFAULT_GAINS", "AdaptiveGains",
     "FDISettings", "FlightCommand", "FlightGains", "INDIController", "Measured", "NDIController",
-    "OnboardModel", "priority_wls", "reganged_redistribute", "redistributed_pinv", "weighted_pinv",
+    "OnboardModel",
 ]

@@ -138,14 +138,13 @@ import math
 
 import numpy as np
 
-from .. import jit
 from ..runtime import Event
 from . import ftc_kernel as F
 from . import ndi_kernel as nk
 from .allocation import AllocatorConfig
 from .defaults import DEFAULT_FDI, DEFAULT_GAINS, FDISettings, FlightGains
 from .interface import ControlOutput, FlightCommand, Measured, OnboardModel
-from .layout import N_CMD, N_MEAS, N_OUT, N_SURF, O_ALARM, O_FAILED, O_FAULT_EST, O_RESIDUAL, O_SURF, O_THROTTLE, O_WCMD
+from .layout import N_SURF, O_ALARM, O_FAILED, O_FAULT_EST, O_RESIDUAL, O_SURF, O_THROTTLE, O_WCMD
 from .ndi import NDIController
 
 RAD2DEG = 180.0 / math.pi
@@ -184,10 +183,7 @@ class ActiveFTCController(NDIController):
                  persistence_s: float | None = None, clear_fraction: float | None = None,
                  reallocation: bool = True, *, analyzer_tolerance_rad=None,
                  analyzer_confirmation_s: float | None = None, engine: str = "compiled") -> None:
-        if engine not in ("compiled", "python"):
-            raise ValueError(f"ActiveFTCController: engine must be 'compiled' or 'python', got {engine!r}")
-        super().__init__(model, alloc, dt_s, gains)
-        self.engine = engine
+        super().__init__(model, alloc, dt_s, gains, engine=engine)
         self.fdi = fdi
         self.channels = tuple(fdi.channels)
         if len(self.channels) != 3:
@@ -210,16 +206,11 @@ class ActiveFTCController(NDIController):
             for k, u in (("fault_est", "_deg"), ("alarm", ""), ("failed", ""), ("residual", "_deg")))
         self._diag_keys = tuple((f"fault_est_{c}_deg", f"alarm_{c}", f"failed_{c}", f"residual_{c}_deg")
                                 for c in self.channels)
-        self._step_fn = F.active_ftc_step if engine == "compiled" else jit.python(F.active_ftc_step)
-        self._meas = np.zeros(N_MEAS)
-        self._cmd = np.zeros(N_CMD)
-        self.out = np.zeros(N_OUT)
         self.flags = np.zeros(F.N_FLAGS)
         self._set_up(np.zeros(len(self.surfaces)))
 
     def _set_up(self, u0: np.ndarray) -> None:
         """Parameters and initial state of the kernel with the surfaces at ``u0`` (rad)."""
-        self.Pn, self.Sn = nk.pack_ndi(self)
         self.Pf, self.Sf = F.build_buffers(self, np.asarray(u0, dtype=float))
         self.events: list[Event] = []
 
@@ -232,6 +223,24 @@ class ActiveFTCController(NDIController):
         return ev
 
     # -- state, by name ----------------------------------------------------------------------
+    @property
+    def Pn(self) -> np.ndarray:
+        """The NDI part's parameters (``P`` of :class:`~.ndi.NDIController`)."""
+        return self.P
+
+    @Pn.setter
+    def Pn(self, value: np.ndarray) -> None:
+        self.P = value
+
+    @property
+    def Sn(self) -> np.ndarray:
+        """The NDI part's state (``S`` of :class:`~.ndi.NDIController`)."""
+        return self.S
+
+    @Sn.setter
+    def Sn(self, value: np.ndarray) -> None:
+        self.S = value
+
     @property
     def last_residual(self) -> np.ndarray:
         """Residual (4.20) of the last step per channel (rad)."""
@@ -288,7 +297,8 @@ class ActiveFTCController(NDIController):
         """One step of the active FTC (module docstring, steps 1-11) through the kernel."""
         out, flags = self.out, self.flags
         meas = nk.pack_measured(m, self._meas)
-        self._step_fn(self.Pn, self.Sn, self.Pf, self.Sf, meas, nk.pack_command(cmd, self._cmd), out, flags)
+        self.kernel(F.active_ftc_step)(self.P, self.S, self.Pf, self.Sf, meas, nk.pack_command(cmd, self._cmd), out,
+                                       flags)
         if flags[F.F_ANY] != 0.0 or flags[F.F_ERROR] != 0.0:
             self.raise_for_flags(m.t_s, flags)
             self.events.extend(self.events_from_flags(m.t_s, flags))

@@ -21,73 +21,60 @@ this gives :math:`\dot V \le -K e^2 + \sigma \tilde W \hat W`, i.e. uniformly ul
 errors. The alarm is raised when :math:`\|e\|` exceeds a threshold for a persistence time (the
 "fault alarm" of the title). It has no notion of which actuator failed: that is the difference with
 the active FTC. Integration is explicit Euler at the control rate. Weights are clipped to ±w_max.
+
+One implementation: :func:`.adaptive_kernel.adaptive_step`; :class:`AdaptiveFTCController` is its shell
+(set-up, ``step`` compiled or, ``engine="python"``, uncompiled).
 """
 
 from __future__ import annotations
 
 import numpy as np
 
+from . import adaptive_kernel as ak
 from .allocation import AllocatorConfig
 from .defaults import DEFAULT_ADAPTIVE, DEFAULT_GAINS, AdaptiveGains, FlightGains
 from .interface import ControlOutput, FlightCommand, Measured, OnboardModel
-from .laws import inner_ndi_virtual
 from .ndi import NDIController
 
 
-def rbf_features(e: np.ndarray, centres: np.ndarray, width: float) -> np.ndarray:
-    r"""Per-axis features :math:`[1, \exp(-(e_i - c_j)^2/(2 s^2))]`, shape (3, 1 + n_c)."""
-    g = np.exp(-((e[:, None] - centres[None, :]) ** 2) / (2.0 * width * width))
-    return np.concatenate([np.ones((e.shape[0], 1)), g], axis=1)
-
-
-def weight_update(w: np.ndarray, phi: np.ndarray, e: np.ndarray, gamma: float, sigma: float,
-                  active: bool, dt_s: float, w_max: float) -> np.ndarray:
-    r"""One Euler step of :math:`\dot{\hat W} = \Gamma(\phi e - \sigma\hat W)` (see module docstring)."""
-    drive = phi * e[:, None] if active else 0.0
-    w_new = w + dt_s * gamma * (drive - sigma * w)
-    return np.clip(w_new, -w_max, w_max)
-
-
 class AdaptiveFTCController(NDIController):
-    """Two-loop NDI plus the RBF adaptive compensator of ref. [178] (reconstruction)."""
+    """Two-loop NDI plus the RBF adaptive compensator of ref. [178] (reconstruction).
+
+    ``Pa``, ``Sa``: the adaptive kernel's parameters and state (:mod:`.adaptive_kernel`); :attr:`w` the
+    weights, :attr:`alarm` the fault alarm."""
 
     name = "adaptive-ftc"
 
     def __init__(self, model: OnboardModel, alloc: AllocatorConfig, dt_s: float,
-                 gains: FlightGains = DEFAULT_GAINS, adaptive: AdaptiveGains = DEFAULT_ADAPTIVE) -> None:
-        super().__init__(model, alloc, dt_s, gains)
+                 gains: FlightGains = DEFAULT_GAINS, adaptive: AdaptiveGains = DEFAULT_ADAPTIVE, *,
+                 engine: str = "compiled") -> None:
+        super().__init__(model, alloc, dt_s, gains, engine=engine)
         self.ad = adaptive
         self.centres = np.linspace(-adaptive.centre_span_radps, adaptive.centre_span_radps,
                                    adaptive.centres_per_axis)
-        self.w = np.zeros((3, 1 + adaptive.centres_per_axis))
-        self._alarm_t = 0.0
-        self.alarm = False
+        self.Pa, self.Sa = ak.adaptive_buffers(self)
         self.diagnostic_names = self.diagnostic_names + ("adaptive_alarm", "adaptive_comp_p",
                                                          "adaptive_comp_q", "adaptive_comp_r")
 
+    @property
+    def w(self) -> np.ndarray:
+        """The weights Ŵ (3 × (1 + centres per axis))."""
+        return ak.weights(self.Pa, self.Sa).copy()
+
+    @property
+    def alarm(self) -> bool:
+        """The fault alarm on the tracking error (latches)."""
+        return bool(self.Sa[ak.SA_ALARM])
+
     def reset(self, m: Measured, trim_surf_rad: np.ndarray, trim_throttle: float) -> None:
         super().reset(m, trim_surf_rad, trim_throttle)
-        self.w = np.zeros_like(self.w)
-        self._alarm_t = 0.0
-        self.alarm = False
+        self.Pa, self.Sa = ak.adaptive_buffers(self)
 
     def step(self, m: Measured, cmd: FlightCommand) -> ControlOutput:
-        ad = self.ad
-        wc = self.rate_command(m, cmd)
-        e = m.omega_radps - wc
-        if float(np.linalg.norm(e)) > ad.alarm_threshold_radps:
-            self._alarm_t += self.dt_s
-        else:
-            self._alarm_t = 0.0
-        if self._alarm_t >= ad.alarm_persistence_s:
-            self.alarm = True
-        phi = rbf_features(e, self.centres, ad.width_radps)
-        d_hat = np.sum(self.w * phi, axis=1)
-        f_in, b = self.model.inner(m)
-        nu = inner_ndi_virtual(self.accel_demand(m, wc, cmd), f_in) - d_hat
-        u, _ = self.allocator.allocate(b, nu, m.surf_pos_rad)
-        self.w = weight_update(self.w, phi, e, ad.gamma, ad.sigma_mod, self.alarm, self.dt_s, ad.w_max_radps2)
-        diag = self.rate_diagnostics(wc)
-        diag.update({"adaptive_alarm": float(self.alarm), "adaptive_comp_p": float(d_hat[0]),
-                     "adaptive_comp_q": float(d_hat[1]), "adaptive_comp_r": float(d_hat[2])})
-        return ControlOutput(u, self.throttle(m, cmd), diag)
+        """NDI with ν reduced by the RBF compensation d̂ (module docstring), through
+        :func:`.adaptive_kernel.adaptive_step`."""
+        meas, c = self._arrays(m, cmd)
+        self.kernel(ak.adaptive_step)(self.P, self.S, self.Pa, self.Sa, meas, c, self.out)
+        d_hat = ak.compensation(self.Pa, self.Sa).tolist()
+        return self._output({"adaptive_alarm": float(self.Sa[ak.SA_ALARM]), "adaptive_comp_p": d_hat[0],
+                             "adaptive_comp_q": d_hat[1], "adaptive_comp_r": d_hat[2]})

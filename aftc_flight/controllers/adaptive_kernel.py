@@ -1,10 +1,8 @@
 r"""Compiled adaptive FTC (the seed's comparison [178], as reconstructed in
 :mod:`aftc_flight.controllers.adaptive`) on flat arrays.
 
-The Python :class:`~aftc_flight.controllers.adaptive.AdaptiveFTCController` is the reference;
-:func:`adaptive_step` performs the same operations in the same order (equivalence:
-``tests/fast/test_fast_baselines.py``; to rounding: the RBF features go through numba's ``exp``, not
-numpy's, which can differ in the last bit):
+The one implementation of the adaptive FTC; :class:`~aftc_flight.controllers.adaptive.AdaptiveFTCController`
+is its shell (set-up from the configuration, ``step`` compiled or uncompiled):
 
 .. math::
     e = \omega - \omega_c,\quad \hat d = \hat W^T\phi(e),\quad \nu = \dot\omega_d - f_{in} - \hat d,\quad
@@ -12,8 +10,8 @@ numpy's, which can differ in the last bit):
 
 with the NDI's outer loop (4.26)–(4.27), inner demand (4.24) and allocation (:mod:`.ndi_kernel`).
 
-Arrays: ``Pn, Sn`` = :func:`.ndi_kernel.pack_ndi` of the controller; ``Pa`` (parameters) and ``Sa``
-(state) below, from :func:`pack_adaptive`; ``nc`` = centres per axis.
+Arrays: ``Pn, Sn`` = the NDI arrays of the controller; ``Pa`` (parameters) and ``Sa`` (state) below,
+from :func:`adaptive_buffers`; ``nc`` = centres per axis.
 
 ==================  ========  ====================================================
 ``PA_NC``           0         centres per axis
@@ -51,19 +49,10 @@ SA_ALARM_T, SA_ALARM, SA_W = 0, 1, 2
 _N_FIXED_WORK = 3 + 3 + 3 + 3 + 18 + 3 + 3 + N_SURF + 3 + 3
 
 
-def pack_adaptive(ctrl) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """``(Pn, Sn, Pa, Sa)`` of an :class:`~aftc_flight.controllers.adaptive.AdaptiveFTCController`
-    (normally right after ``reset()``).
-
-    Raises
-    ------
-    TypeError
-        Not an AdaptiveFTCController.
-    """
-    from .adaptive import AdaptiveFTCController
-    if not isinstance(ctrl, AdaptiveFTCController):
-        raise TypeError(f"pack_adaptive needs an AdaptiveFTCController, got {type(ctrl).__name__}")
-    pn, sn = nk.pack_ndi(ctrl)
+def adaptive_buffers(ctrl) -> tuple[np.ndarray, np.ndarray]:
+    """``(Pa, Sa)`` of an :class:`~aftc_flight.controllers.adaptive.AdaptiveFTCController`'s configuration
+    (``ad``: :class:`~aftc_flight.controllers.defaults.AdaptiveGains`, ``centres``, ``dt_s``) at the start
+    of a flight (weights 0, no alarm)."""
     ad = ctrl.ad
     nc = int(ctrl.centres.shape[0])
     pa = np.zeros(PA_CENTRES + nc)
@@ -77,16 +66,34 @@ def pack_adaptive(ctrl) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]
     pa[PA_DT] = ctrl.dt_s
     pa[PA_CENTRES:] = ctrl.centres
     nw = 3 * (1 + nc)
-    sa = np.zeros(SA_W + nw + nw + _N_FIXED_WORK)
-    sa[SA_ALARM_T] = ctrl._alarm_t
-    sa[SA_ALARM] = 1.0 if ctrl.alarm else 0.0
-    sa[SA_W:SA_W + nw] = np.asarray(ctrl.w, dtype=float).ravel()
-    return pn, sn, pa, sa
+    return pa, np.zeros(SA_W + nw + nw + _N_FIXED_WORK)
+
+
+def weights(pa: np.ndarray, sa: np.ndarray) -> np.ndarray:
+    """Python side: view of the weights Ŵ (3 × (1 + nc)) in ``sa``."""
+    nw = 3 * (1 + int(pa[PA_NC]))
+    return sa[SA_W:SA_W + nw].reshape((3, nw // 3))
+
+
+def compensation(pa: np.ndarray, sa: np.ndarray) -> np.ndarray:
+    """Python side: view of the last step's compensation d̂ (rad/s², 3) in the scratch of ``sa``."""
+    nw = 3 * (1 + int(pa[PA_NC]))
+    o = SA_W + 2 * nw
+    return sa[o + 6:o + 9]
+
+
+def pack_adaptive(ctrl) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Copies ``(Pn, Sn, Pa, Sa)`` of an :class:`~aftc_flight.controllers.adaptive.AdaptiveFTCController`
+    in its current state. Raises TypeError for anything else."""
+    if not (isinstance(getattr(ctrl, "Pa", None), np.ndarray) and isinstance(getattr(ctrl, "Sa", None), np.ndarray)):
+        raise TypeError(f"pack_adaptive needs an AdaptiveFTCController, got {type(ctrl).__name__}")
+    pn, sn = nk.pack_ndi(ctrl)
+    return pn, sn, ctrl.Pa.copy(), ctrl.Sa.copy()
 
 
 @kernel
 def adaptive_step(pn, sn, pa, sa, meas, cmd, out):
-    """One step of ``AdaptiveFTCController.step`` (module docstring). Writes ``out[O_SURF:O_SURF+6]``,
+    """One step of the adaptive FTC (module docstring). Writes ``out[O_SURF:O_SURF+6]``,
     ``out[O_THROTTLE]``, ``out[O_WCMD:O_WCMD+3]``; advances the NDI state, the alarm and the weights."""
     nc = int(pa[PA_NC])
     m1 = 1 + nc
@@ -130,7 +137,7 @@ def adaptive_step(pn, sn, pa, sa, meas, cmd, out):
         d_hat[i] = acc
     nk.onboard_inner(pn, meas, f_in, b)
     nk.accel_demand(pn, meas, wc, cmd, True, wd)
-    for i in range(3):  # laws.inner_ndi_virtual, then - d_hat
+    for i in range(3):  # ν = ω̇_d − f_in (4.23), then − d̂
         nu[i] = (wd[i] - f_in[i]) - d_hat[i]
         off[i] = 0.0
     nk.allocate(pn[nk.P_ALLOC:nk.P_ALLOC_END], sn[nk.S_ALLOC:nk.S_ALLOC_END], b, nu,

@@ -84,30 +84,26 @@ _LIM_TOL = 1e-12   # tolerance on a limit violation, as in allocation.py
 _PINV_RCOND = 1e-9  # rcond of weighted_pinv
 
 
-def pack_alloc(allocator) -> tuple[np.ndarray, np.ndarray]:
-    """``(PA, SA)`` of a Python :class:`~aftc_flight.controllers.allocation.Allocator` in its current state."""
-    cfg = allocator.config
-    n = len(cfg.surfaces)
+def alloc_params(config, ganging: np.ndarray, channel_limits_rad: np.ndarray) -> np.ndarray:
+    """``PA`` of an :class:`~aftc_flight.controllers.allocation.AllocatorConfig` (its ganging T and
+    channel limits given, as :class:`~aftc_flight.controllers.allocation.Allocator` computes them)."""
+    n = len(config.surfaces)
     if n != N_SURF:
         raise ValueError(f"compiled allocator needs {N_SURF} surfaces, got {n}")
     pa = np.zeros(N_PALLOC)
-    pa[PA_T:PA_T + 18] = np.asarray(allocator.ganging, dtype=float).ravel()
-    pa[PA_LO:PA_LO + 6] = np.asarray(cfg.u_min_rad, dtype=float)
-    pa[PA_HI:PA_HI + 6] = np.asarray(cfg.u_max_rad, dtype=float)
-    pa[PA_CHLIM:PA_CHLIM + 3] = np.asarray(allocator._ch_lim, dtype=float)
-    pa[PA_WINV:PA_WINV + 6] = np.asarray(cfg.w_inv, dtype=float)
-    pa[PA_AXW:PA_AXW + 3] = np.asarray(cfg.axis_weights, dtype=float)
-    pa[PA_REG] = float(cfg.reg_rad2)
-    sa = np.zeros(N_SALLOC)
-    for i, pos in allocator._failed.items():
-        sa[SA_FAILED + i] = 1.0
-        if pos is not None:
-            sa[SA_HASPOS + i] = 1.0
-            sa[SA_FPOS + i] = float(pos)
-    for i, c in allocator._hold_cmd.items():
-        sa[SA_HOLD + i] = 1.0
-        sa[SA_HCMD + i] = float(c)
-    return pa, sa
+    pa[PA_T:PA_T + 18] = np.asarray(ganging, dtype=float).ravel()
+    pa[PA_LO:PA_LO + 6] = np.asarray(config.u_min_rad, dtype=float)
+    pa[PA_HI:PA_HI + 6] = np.asarray(config.u_max_rad, dtype=float)
+    pa[PA_CHLIM:PA_CHLIM + 3] = np.asarray(channel_limits_rad, dtype=float)
+    pa[PA_WINV:PA_WINV + 6] = np.asarray(config.w_inv, dtype=float)
+    pa[PA_AXW:PA_AXW + 3] = np.asarray(config.axis_weights, dtype=float)
+    pa[PA_REG] = float(config.reg_rad2)
+    return pa
+
+
+def pack_alloc(allocator) -> tuple[np.ndarray, np.ndarray]:
+    """Copies ``(PA, SA)`` of an :class:`~aftc_flight.controllers.allocation.Allocator` in its current state."""
+    return allocator.PA.copy(), allocator.SA.copy()
 
 
 # ------------------------------------------------------------------ small helpers
@@ -605,6 +601,11 @@ def to_surfaces(pa, v, u_out):
     for i in range(N_SURF):
         o = PA_T + 3 * i
         u_out[i] = clip_float(pa[o] * v0 + pa[o + 1] * v1 + pa[o + 2] * v2, pa[PA_LO + i], pa[PA_HI + i])
+
+
+def failed_flags(sa) -> list[bool]:
+    """Python side: which surfaces the state ``sa`` holds declared failed (``SA_FAILED``)."""
+    return [bool(x) for x in sa[SA_FAILED:SA_FAILED + N_SURF]]
 
 
 @kernel(_nrt=False)

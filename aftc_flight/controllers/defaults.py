@@ -11,7 +11,7 @@ Reasoning
   (14, 3.5); 14 rad/s was rejected for its ≈ 19° margin in that model-error case.
 * **Outer loop** (eq. (4.26)), ω_β = ω_α = ω_μ = 3 rad/s: a factor 4 below the inner loop, the usual
   time-scale separation of two-loop NDI (Snell et al. 1992 use 2–3× to 5×). The command derivative is
-  fed forward (see :func:`aftc_flight.controllers.laws.outer_desired_rates`), and an integral term
+  fed forward (see :func:`aftc_flight.controllers.ndi_kernel.rate_command`), and an integral term
   in the seed's PI form (3.39) with critical damping k2 = k1²/4 (≈1.56 s⁻²) removes the steady error
   left by any constant unmodelled moment (a lagging fault estimate, model error); clamped at 0.2 rad·s.
   All four controllers share these outer-loop settings. Re-examined in moderate turbulence and not

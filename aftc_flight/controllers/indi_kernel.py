@@ -1,7 +1,7 @@
 r"""Compiled INDI (incremental NDI inner loop, Sieberling, Chu & Mulder 2010) on flat arrays.
 
-The Python :class:`aftc_flight.controllers.indi.INDIController` is the reference; :func:`indi_step`
-performs the same operations in the same order (equivalence: ``tests/fast/test_fast_baselines.py``):
+The one implementation of the INDI; :class:`aftc_flight.controllers.indi.INDIController` is its shell
+(set-up from the configuration, ``step`` compiled or uncompiled):
 
 .. math:: \nu = g_{in}\,v_0 + (\dot\omega_d - \dot\omega_0),\qquad v = g_{in}^{-1}\nu
           \ (\text{redistributed within the channel limits when one saturates}),\qquad u = \mathrm{clip}(Tv)
@@ -12,13 +12,13 @@ accelerations (synchronized filtering), and :math:`\dot\omega_d` the NDI's (4.24
 loop's rate commands (4.26)–(4.27). The outer loop, the airspeed loop and the allocation are the NDI
 kernel's (:mod:`.ndi_kernel`, :mod:`.alloc_kernel`).
 
-Arrays: ``Pn, Sn`` = :func:`.ndi_kernel.pack_ndi` of the controller (INDI is an NDIController);
-``Pi`` (parameters) and ``Si`` (state) below, from :func:`pack_indi`.
+Arrays: ``Pn, Sn`` = the NDI arrays of the controller (INDI is an NDIController); ``Pi`` (parameters)
+and ``Si`` (state) below, from :func:`indi_buffers`.
 
 ==================  =====  =======================================================
 ``PI_TPINV``        0      :math:`T^{+}` (3×6, row-major), ``numpy.linalg.pinv`` of the ganging
 ``PI_HAS_SYNC``     18     1.0: the angular accelerations are filtered (synchronized filter on u0)
-``PI_SYNC``         19     synchronized filter parameters (:func:`.fdi_kernel.pack_sync`, 6)
+``PI_SYNC``         19     synchronized filter parameters (:func:`.sync_kernel.pack_sync`, 6)
 ``PI_ACT``          25     onboard actuator model parameters (``N_PACT(6)`` = 19)
 ==================  =====  =======================================================
 
@@ -56,42 +56,55 @@ N_IWORK = _W_ONES + 3  # 75
 SI_ACT = SI_WORK + N_IWORK
 
 
-def pack_indi(ctrl) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """``(Pn, Sn, Pi, Si)`` of a reset :class:`~aftc_flight.controllers.indi.INDIController`.
+def indi_buffers(ctrl, u0: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``(Pi, Si)`` of an :class:`~aftc_flight.controllers.indi.INDIController`'s configuration
+    (``allocator``, ``dt_s``, ``accel_filter``, its actuator model) with the surfaces at ``u0`` (rad).
 
     Raises
     ------
-    TypeError
-        Not an INDIController.
     ValueError
-        Not reset (no actuator model yet), or a surface count other than the kernel's.
+        A surface count other than the kernel's.
     """
-    from .indi import INDIController
-    if not isinstance(ctrl, INDIController):
-        raise TypeError(f"pack_indi needs an INDIController, got {type(ctrl).__name__}")
-    if ctrl._act is None:
-        raise ValueError("pack_indi: the controller has not been reset (no actuator model)")
-    t = np.asarray(ctrl.allocator._t, dtype=float)
+    from .filters import ActuatorModel, SyncFilter
+
+    t = np.asarray(ctrl.allocator.ganging, dtype=float)
     if t.shape != (N_SURF, 3):
         raise ValueError(f"compiled INDI needs {N_SURF} surfaces, got {t.shape[0]}")
-    pn, sn = nk.pack_ndi(ctrl)
-    pa_act, sa_act = nk.pack_actuator(ctrl._act)
-    p_sy, s_sy = fk.pack_sync(ctrl._ufilt, N_SURF)
+    cfg = ctrl.allocator.config
+    u0 = np.asarray(u0, dtype=float)
+    act = ActuatorModel(ctrl.actuator[0], ctrl.actuator[1], ctrl.dt_s, N_SURF, cfg.u_min_rad, cfg.u_max_rad, u0,
+                        ctrl._rate())
+    sync = None
+    if ctrl.accel_filter is not None:
+        sync = SyncFilter(ctrl.accel_filter, ctrl.dt_s, N_SURF)
+        sync.reset(u0)
+    pa_act, sa_act = nk.pack_actuator(act)
+    p_sy, s_sy = fk.pack_sync(sync, N_SURF)
     pi = np.zeros(N_PI)
-    pi[PI_TPINV:PI_TPINV + 18] = np.linalg.pinv(t).ravel()  # as INDIController.step computes it
-    pi[PI_HAS_SYNC] = 1.0 if ctrl._ufilt is not None else 0.0
+    pi[PI_TPINV:PI_TPINV + 18] = np.linalg.pinv(t).ravel()
+    pi[PI_HAS_SYNC] = 1.0 if sync is not None else 0.0
     pi[PI_SYNC:PI_SYNC + 6] = p_sy
     pi[PI_ACT:PI_ACT + pa_act.shape[0]] = pa_act
     si = np.zeros(SI_ACT + sa_act.shape[0])
-    si[SI_U_MODEL:SI_U_MODEL + N_SURF] = ctrl._u_model
+    si[SI_U_MODEL:SI_U_MODEL + N_SURF] = u0
     si[SI_SYNC:SI_SYNC + s_sy.shape[0]] = s_sy
     si[SI_ACT:] = sa_act
-    return pn, sn, pi, si
+    return pi, si
+
+
+def pack_indi(ctrl) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Copies ``(Pn, Sn, Pi, Si)`` of an :class:`~aftc_flight.controllers.indi.INDIController` in its
+    current state. Raises TypeError for anything else."""
+    if not (isinstance(getattr(ctrl, "Pi", None), np.ndarray) and isinstance(getattr(ctrl, "Si", None), np.ndarray)):
+        raise TypeError(f"pack_indi needs an INDIController, got {type(ctrl).__name__}")
+    pn, sn = nk.pack_ndi(ctrl)
+    return pn, sn, ctrl.Pi.copy(), ctrl.Si.copy()
 
 
 @kernel(_nrt=False)
 def _unsaturated_step(g, gi, nu, lim, v_pref, v_out):
-    """``indi._unsaturated_step`` with :math:`g_{in}^{-1}` given: True and ``v_out`` set when the first
+    """First pass of the redistributed pseudo-inverse for a square :math:`g_{in}` with unit weights,
+    :math:`g_{in}^{-1}` given: True and ``v_out`` set when the first
     pass of the redistributed pseudo-inverse stays within the channel limits and g_in is well
     conditioned (max |g| · max |g⁻¹| <= 1e6), else False."""
     mg = 0.0
@@ -129,7 +142,7 @@ def _unsaturated_step(g, gi, nu, lim, v_pref, v_out):
 
 @kernel
 def indi_step(pn, sn, pi, si, meas, cmd, out):
-    r"""One step of ``INDIController.step`` (module docstring). Writes ``out[O_SURF:O_SURF+6]``,
+    r"""One step of the INDI (module docstring). Writes ``out[O_SURF:O_SURF+6]``,
     ``out[O_THROTTLE]``, ``out[O_WCMD:O_WCMD+3]``; advances the NDI state (outer and airspeed
     integrators), the synchronized filter and the actuator model."""
     w = si[SI_WORK:SI_WORK + N_IWORK]
@@ -154,7 +167,7 @@ def indi_step(pn, sn, pi, si, meas, cmd, out):
             u0[i] = um[i]
     nk.onboard_inner(pn, meas, f_in, b)
     nk.accel_demand(pn, meas, wc, cmd, True, wd)
-    for i in range(3):  # laws.incremental_virtual: ω̇_d − ω̇_0
+    for i in range(3):  # the increment ω̇_d − ω̇_0
         wd[i] = wd[i] - meas[M_PDOT + i]
     nk.ganged_gin(pa, b, g)
     tp = pi[PI_TPINV:PI_TPINV + 18].reshape((3, N_SURF))
@@ -187,26 +200,3 @@ def _redistribute(g, nu, lim, v0, w, v_out):
         hi[i] = lim[i]
         ones[i] = 1.0
     redistributed_pinv(g, nu, lo, hi, ones, v0, v_out)
-
-
-class CompiledINDI:
-    """Drop-in for a reset :class:`~aftc_flight.controllers.indi.INDIController` running
-    :func:`indi_step` (``step(measured, command) -> ControlOutput``); for tests and plug-in use."""
-
-    name = "indi"
-
-    def __init__(self, ctrl) -> None:
-        self.Pn, self.Sn, self.Pi, self.Si = pack_indi(ctrl)
-        self.dt_s = ctrl.dt_s
-        self._meas = np.zeros(nk.N_MEAS)
-        self._cmd = np.zeros(nk.N_CMD)
-        self.out = np.zeros(nk.N_OUT)
-
-    def step(self, m, cmd):
-        from .interface import ControlOutput
-        meas = nk.pack_measured(m, self._meas)
-        indi_step(self.Pn, self.Sn, self.Pi, self.Si, meas, nk.pack_command(cmd, self._cmd), self.out)
-        o = self.out
-        r2d = 180.0 / np.pi
-        diag = {"p_cmd_dps": o[O_WCMD] * r2d, "q_cmd_dps": o[O_WCMD + 1] * r2d, "r_cmd_dps": o[O_WCMD + 2] * r2d}
-        return ControlOutput(o[O_SURF:O_SURF + N_SURF].copy(), float(o[O_THROTTLE]), diag)

@@ -1,7 +1,8 @@
 r"""Compiled two-loop NDI (seed section 4.4.1, eqs. (4.22)–(4.27)) as numba kernels on flat arrays.
 
-The Python :class:`aftc_flight.controllers.ndi.NDIController` is the reference; ``ndi_step`` performs
-the same operations in the same order (equivalence to rounding: ``tests/fast/test_fast_ndi.py``).
+The one implementation of the NDI: :class:`aftc_flight.controllers.ndi.NDIController` is its shell
+(set-up, ``step`` compiled or uncompiled); ``tests/naive_control.py`` holds a slow, obviously-correct
+reference of (4.22)–(4.27) that ``tests/fast/test_fast_ndi.py`` checks these kernels against.
 Building blocks (for the composed active-FTC kernel, which calls them in the order of
 ``ActiveFTCController.step``):
 
@@ -23,7 +24,7 @@ incref/decref pair per array, ~100-150 ns per call for five arrays; without NRT 
 < 1 ns. The saturated and reconfigured allocation paths allocate and are ordinary (NRT) functions
 called from these.
 
-Parameters ``P`` (``N_P``), from :func:`pack_ndi`:
+Parameters ``P`` (``N_P``), from :func:`ndi_params`:
 
 ================  =====  ==============================================================
 ``P_MODEL``       0      onboard model, ``N_PMODEL`` = 84 entries (:mod:`.onboard_kernel`);
@@ -69,14 +70,14 @@ import math
 import numpy as np
 
 from .defaults import DEFAULT_GAINS, FlightGains
-from .interface import ControlOutput, FlightCommand, Measured
+from .interface import FlightCommand, Measured
 from ..jit import kernel
 from . import layout as L
-from .alloc_kernel import (N_PALLOC, N_SALLOC, alloc_reset, allocate, clip_float, declare_failed, readmit,
+from .alloc_kernel import (N_PALLOC, N_SALLOC, alloc_reset, allocate, clip_float, declare_failed, failed_flags, readmit,
                            ganged_gin, ganged_virtual, inv3, mul3, pack_alloc, priority_wls,
                            reconfigured, redistributed_pinv, to_surfaces)
 from .layout import (C_HAS_DDOT, C_VT, C_X, C_XDDOT, C_XDOT, M_ALPHA, M_BETA, M_P, M_SURF, M_VT,
-                     N_CMD, N_MEAS, N_OUT, N_SURF, O_SURF, O_THROTTLE, O_WCMD)
+                     N_CMD, N_MEAS, N_SURF, O_SURF, O_THROTTLE, O_WCMD)
 from .onboard_kernel import (N_PMODEL, gamma_mu, onboard_f_in3, onboard_inner, onboard_outer_f,
                              onboard_outer_f3, pack_onboard)
 
@@ -86,8 +87,8 @@ __all__ = [
     "pack_ndi", "pack_alloc", "pack_actuator", "pack_measured", "pack_command",
     "apply_g_out_inverse", "rate_command", "accel_demand", "inner_virtual", "throttle",
     "ganged_gin", "inv3", "mul3", "ganged_virtual", "to_surfaces", "allocate", "declare_failed",
-    "reconfigured", "readmit", "alloc_reset", "priority_wls", "redistributed_pinv", "clip_float",
-    "actuator_step", "ndi_step", "ndi_reset", "CompiledNDI",
+    "reconfigured", "readmit", "failed_flags", "alloc_reset", "priority_wls", "redistributed_pinv", "clip_float",
+    "actuator_step", "ndi_step", "ndi_reset", "ndi_params", "ndi_state",
 ]
 
 P_MODEL = 0
@@ -135,44 +136,54 @@ def N_SACT(n: int, frames: int) -> int:
 
 
 # ------------------------------------------------------------------ packing (Python side)
-def pack_ndi(ctrl) -> tuple[np.ndarray, np.ndarray]:
-    """``(P, S)`` of a Python :class:`~aftc_flight.controllers.ndi.NDIController` (or a subclass such as
-    :class:`~aftc_flight.controllers.active_ftc.ActiveFTCController`), called after its ``reset()``;
-    of a :class:`CompiledNDI`, copies of its current arrays.
+def ndi_params(model, allocator, dt_s: float, gains: FlightGains = DEFAULT_GAINS) -> np.ndarray:
+    """``P`` (layout in the module docstring) of the two-loop NDI: the onboard model's tables, the gains,
+    dt and the allocator's parameters (``PA`` of an :class:`~aftc_flight.controllers.allocation.Allocator`).
 
     Raises
     ------
     TypeError
-        If ``ctrl`` is not an NDIController or its onboard model is not the airframe's.
+        The onboard model is not the airframe's (:func:`pack_onboard`).
     """
-    from .ndi import NDIController
-    if isinstance(ctrl, CompiledNDI):
-        return ctrl.P.copy(), ctrl.S.copy()
-    if not isinstance(ctrl, NDIController):
-        raise TypeError(f"pack_ndi needs an NDIController, got {type(ctrl).__name__}")
-    g = ctrl.gains
-    kp, ki, wmax, kin = ctrl._gain_lists()
+    g = gains
     p = np.zeros(N_P)
-    p[P_MODEL:P_MODEL + N_PMODEL] = pack_onboard(ctrl.model)
-    p[P_KP:P_KP + 3] = kp
-    p[P_KI:P_KI + 3] = ki
-    p[P_WMAX:P_WMAX + 3] = wmax
-    p[P_KIN:P_KIN + 3] = kin
+    p[P_MODEL:P_MODEL + N_PMODEL] = pack_onboard(model)
+    p[P_KP:P_KP + 3] = np.broadcast_to(g.outer_ps, 3)
+    p[P_KI:P_KI + 3] = np.broadcast_to(0.25 * np.asarray(g.outer_ps, dtype=float) ** 2, 3)  # k2 = k1^2/4 (3.40)
+    p[P_WMAX:P_WMAX + 3] = np.broadcast_to(g.rate_cmd_max_radps, 3)
+    p[P_KIN:P_KIN + 3] = np.broadcast_to(g.inner_ps, 3)
     p[P_VT_KP] = g.vt_kp_per_mps
     p[P_VT_KI] = g.vt_ki_per_mps_s
     p[P_VT_IMAX] = g.vt_integ_max_mps_s
     p[P_FF] = 1.0 if g.feedforward else 0.0
     p[P_OUTER_INT] = 1.0 if g.outer_integral else 0.0
     p[P_XI_MAX] = g.outer_integ_max_rad_s
-    p[P_DT] = ctrl.dt_s
-    pa, sa = pack_alloc(ctrl.allocator)
-    p[P_ALLOC:P_ALLOC_END] = pa
+    p[P_DT] = float(dt_s)
+    p[P_ALLOC:P_ALLOC_END] = allocator.PA
+    return p
+
+
+def ndi_state(trim_throttle: float) -> np.ndarray:
+    """``S`` at the start of a flight: integrators 0, the throttle trim, nothing declared failed."""
     s = np.zeros(N_S)
-    s[S_VT_INTEG] = ctrl._vt_integ
-    s[S_THR_TRIM] = ctrl._thr_trim
-    s[S_XI:S_XI + 3] = ctrl._x_integ
-    s[S_ALLOC:S_ALLOC_END] = sa
-    return p, s
+    s[S_THR_TRIM] = float(trim_throttle)
+    return s
+
+
+def pack_ndi(ctrl) -> tuple[np.ndarray, np.ndarray]:
+    """Copies ``(P, S)`` of the NDI part of a controller built on
+    :class:`~aftc_flight.controllers.ndi.NDIController` (NDI, INDI, adaptive and active FTC) in its
+    current state.
+
+    Raises
+    ------
+    TypeError
+        If ``ctrl`` has no NDI arrays.
+    """
+    if not (isinstance(getattr(ctrl, "P", None), np.ndarray) and isinstance(getattr(ctrl, "S", None), np.ndarray)
+            and ctrl.P.shape == (N_P,) and ctrl.S.shape == (N_S,)):
+        raise TypeError(f"pack_ndi needs an NDIController, got {type(ctrl).__name__}")
+    return ctrl.P.copy(), ctrl.S.copy()
 
 
 def pack_actuator(act) -> tuple[np.ndarray, np.ndarray]:
@@ -256,7 +267,7 @@ def _g_out_inv3(alpha_rad, beta_rad, v0, v1, v2):
 
 @kernel(_nrt=False)
 def apply_g_out_inverse(alpha_rad, beta_rad, v, out):
-    r""":math:`g_{out}^{-1} v` (``laws.apply_g_out_inverse``), the closed-form inverse of (4.25)'s g_out.
+    r""":math:`g_{out}^{-1} v` the closed-form inverse of (4.25)'s g_out.
 
     .. math:: g_{out}^{-1} = \begin{bmatrix} \sin\alpha & 0 & \cos\alpha\cos\beta \\ 0 & 1 & \sin\beta \\
               -\cos\alpha & 0 & \sin\alpha\cos\beta \end{bmatrix}
@@ -269,7 +280,7 @@ def apply_g_out_inverse(alpha_rad, beta_rad, v, out):
 
 @kernel(_nrt=False)
 def rate_command(p, s, meas, cmd, wc_out):
-    r"""Outer loop, seed eqs. (4.26)–(4.27) (``NDIController.rate_command``); updates ``s[S_XI:]``.
+    r"""Outer loop, seed eqs. (4.26)–(4.27) ; updates ``s[S_XI:]``.
 
     .. math:: \dot x_d = \dot x_c + k_1 e + k_2\textstyle\int e,\quad
               [p_c, q_c, r_c] = \mathrm{clip}\big(g_{out}^{-1}(\dot x_d - f_{out})\big)
@@ -306,7 +317,7 @@ def rate_command(p, s, meas, cmd, wc_out):
 @kernel(_nrt=False)
 def accel_demand(p, meas, wc, cmd, use_cmd, wd_out):
     r"""Inner-loop desired angular acceleration, seed eq. (4.24), plus the command feed-forward
-    (``NDIController.accel_demand``; ``use_cmd`` False = its ``cmd=None``).
+    (``use_cmd`` False: without the feed-forward).
 
     .. math:: \dot\omega_d = \mathrm{diag}(\omega_p,\omega_q,\omega_r)(\omega_c - \omega) + g_{out}^{-1}\ddot x_c
     """
@@ -322,14 +333,14 @@ def accel_demand(p, meas, wc, cmd, use_cmd, wd_out):
 
 @kernel(_nrt=False)
 def inner_virtual(wd, f_in, nu_out):
-    r"""Inner-loop NDI virtual control :math:`\nu = \dot\omega_d - f` of seed eq. (4.23) (``laws.inner_ndi_virtual``)."""
+    r"""Inner-loop NDI virtual control :math:`\nu = \dot\omega_d - f` of seed eq. (4.23)."""
     for i in range(3):
         nu_out[i] = wd[i] - f_in[i]
 
 
 @kernel(_nrt=False)
 def throttle(p, s, meas, cmd):
-    r"""Airspeed hold by throttle (``NDIController.throttle`` / ``laws.airspeed_throttle``); updates
+    r"""Airspeed hold by throttle (the seed's stabiliser form (3.39) with critical damping); updates
     ``s[S_VT_INTEG]``.
 
     .. math:: \delta_T = \mathrm{clip}_{[0,1]}\big(\delta_{T,trim} + k_p (V_c - V) + k_i \textstyle\int (V_c - V)\,dt\big)
@@ -345,7 +356,7 @@ def throttle(p, s, meas, cmd):
 
 @kernel(_nrt=False)
 def ndi_reset(p, s, trim_throttle):
-    """``NDIController.reset``: integrators 0, allocator reset, throttle trim set."""
+    """Start of a flight in place: integrators 0, allocator reset, throttle trim set."""
     s[S_VT_INTEG] = 0.0
     s[S_THR_TRIM] = trim_throttle
     for i in range(3):
@@ -355,7 +366,7 @@ def ndi_reset(p, s, trim_throttle):
 
 @kernel(_nrt=False)
 def ndi_step(p, s, meas, cmd, out):
-    r"""One step of the two-loop NDI, seed eqs. (4.23)–(4.27) (``NDIController.step``).
+    r"""One step of the two-loop NDI, seed eqs. (4.23)–(4.27).
 
     :math:`u = \mathrm{alloc}(B, \dot\omega_d - f_{in})` with :math:`\dot\omega_d` from (4.24) on the
     rate commands of (4.26)–(4.27). Writes ``out[O_SURF:O_SURF+6]``, ``out[O_THROTTLE]``,
@@ -421,64 +432,3 @@ def actuator_step(pa, sa, u_cmd, out):
         out[i] = clip_float(yi, pa[A_LO + i], pa[A_LO + n + i])
     if frames > 0:
         sa[SA_I] = (k + 1) % frames
-
-
-# ------------------------------------------------------------------ Python drop-in
-class CompiledNDI:
-    """Drop-in for :class:`~aftc_flight.controllers.ndi.NDIController` running :func:`ndi_step`.
-
-    Same constructor arguments; implements the Controller protocol (``reset``, ``step``) with the
-    same outputs and diagnostics (``p_cmd_dps``, ``q_cmd_dps``, ``r_cmd_dps``). ``step`` packs the
-    Measured/FlightCommand into arrays on every call (a few µs of Python); a compiled loop calls
-    :func:`ndi_step` directly on ``P``/``S``.
-    """
-
-    name = "ndi"
-
-    def __init__(self, model, alloc, dt_s: float, gains: FlightGains = DEFAULT_GAINS) -> None:
-        from .ndi import NDIController
-        self._init_from(NDIController(model, alloc, dt_s, gains))
-
-    def _init_from(self, ref) -> None:
-        self._ref = ref
-        self.model = ref.model
-        self.allocator = ref.allocator  # configuration only; the kernel's state lives in S
-        self.dt_s = ref.dt_s
-        self.gains = ref.gains
-        self.diagnostic_names = ("p_cmd_dps", "q_cmd_dps", "r_cmd_dps")
-        self.P, self.S = pack_ndi(ref)  # validates the model and allocator now
-        self._meas = np.zeros(N_MEAS)
-        self._cmd = np.zeros(N_CMD)
-        self._out = np.zeros(N_OUT)
-
-    @classmethod
-    def from_controller(cls, ctrl) -> "CompiledNDI":
-        """Compiled twin of an NDIController in its current state (its P/S packed now; ``ctrl``
-        itself is not advanced by :meth:`step`)."""
-        obj = cls.__new__(cls)
-        obj._init_from(ctrl)
-        return obj
-
-    def reset(self, m: Measured, trim_surf_rad: np.ndarray, trim_throttle: float) -> None:
-        self._ref.reset(m, trim_surf_rad, trim_throttle)
-        self.P, self.S = pack_ndi(self._ref)
-
-    def declare_failed(self, surface: str, position_rad: float | None = None,
-                       command_rad: float | None = None) -> None:
-        """As :meth:`Allocator.declare_failed`, on the kernel's allocator state."""
-        try:
-            j = self.allocator.config.surfaces.index(surface)
-        except ValueError:
-            raise ValueError(f"unknown surface {surface!r}; known: "
-                             f"{', '.join(self.allocator.config.surfaces)}") from None
-        declare_failed(self.S[S_ALLOC:S_ALLOC_END], j, position_rad is not None,
-                       0.0 if position_rad is None else float(position_rad),
-                       command_rad is not None, 0.0 if command_rad is None else float(command_rad))
-
-    def step(self, m: Measured, cmd: FlightCommand) -> ControlOutput:
-        """Seed eqs. (4.23)–(4.27) through :func:`ndi_step`."""
-        out = self._out
-        ndi_step(self.P, self.S, pack_measured(m, self._meas), pack_command(cmd, self._cmd), out)
-        p, q, r = (out[O_WCMD:O_WCMD + 3] * RAD2DEG).tolist()
-        return ControlOutput(out[O_SURF:O_SURF + N_SURF].copy(), float(out[O_THROTTLE]),
-                             {"p_cmd_dps": p, "q_cmd_dps": q, "r_cmd_dps": r})

@@ -6,6 +6,8 @@ names, the surface limits, the controllers with the plant's defaults, and the se
 
 from __future__ import annotations
 
+import inspect
+
 import math
 
 import numpy as np
@@ -61,8 +63,8 @@ def build_controller(name: str, model, alloc: AllocatorConfig, dt_s: float, sens
                      data, detector_overrides=None, rate_radps: float | None = None, *, engine: str = "compiled"):
     """Instantiate a controller by name with the plant's documented defaults.
 
-    ``engine`` ("compiled" | "python"): how the active FTC's core FDI kernels (NNAS bank, detectors,
-    analyzer) run when the Python class is stepped; "python" runs their uncompiled twins.
+    ``engine`` ("compiled" | "python"): how the controller's kernels run when its ``step`` is called
+    ("python": their uncompiled twins); given to every controller whose constructor takes it.
     """
     if name not in CONTROLLERS:
         raise ValueError(f"unknown controller {name!r}; known: {', '.join(CONTROLLERS)}")
@@ -78,10 +80,11 @@ def build_controller(name: str, model, alloc: AllocatorConfig, dt_s: float, sens
         return cls(model, alloc, dt_s, actuator=(data.actuator_tau_s, data.actuator_delay_s, rate_radps),
                    accel_filter=sensors.accel_filter, thresholds_rad=th, persistence_s=pers,
                    clear_fraction=clear, engine=engine)
+    kw = {"engine": engine} if "engine" in inspect.signature(cls).parameters else {}
     if name == "indi":
         return cls(model, alloc, dt_s, accel_filter=sensors.accel_filter,
-                   actuator=(data.actuator_tau_s, data.actuator_delay_s, rate_radps))
-    return cls(model, alloc, dt_s)
+                   actuator=(data.actuator_tau_s, data.actuator_delay_s, rate_radps), **kw)
+    return cls(model, alloc, dt_s, **kw)
 
 
 def set_up_run(scenario, controller: str, seed: int, dt: float, n_steps: int, fdm=None, *,

@@ -1,10 +1,10 @@
-"""The compiled INDI and adaptive FTC (aftc_flight.controllers.indi_kernel, adaptive_kernel) against their
-Python classes.
+"""INDI and the adaptive FTC (one implementation each: aftc_flight.controllers.indi_kernel,
+adaptive_kernel) against the slow references NaiveINDI and NaiveAdaptive of tests/naive_control.py.
 
-Closed loop through the compiled loop against the reference runner on the cases that exercise each
-branch: ideal angular accelerations (paper, no synchronized filter), the filtered gyro (realistic,
-synchronized filter on u0), a rudder at its stop (a saturated channel: the redistributing solver), and
-a step-by-step drop-in (CompiledINDI) on random states.
+Closed loop (the compiled loop against the references flown as Python controllers) on the cases that
+exercise each branch: ideal angular accelerations (paper, no synchronized filter), the filtered gyro
+(realistic, synchronized filter on u0), a rudder at its stop (a saturated channel: the redistributing
+solver); and step by step on random states, compiled and uncompiled.
 """
 
 from __future__ import annotations
@@ -17,7 +17,7 @@ import pytest
 
 from aftc_flight.fast import loop
 from aftc_flight.controllers.adaptive_kernel import pack_adaptive
-from aftc_flight.controllers.indi_kernel import CompiledINDI, pack_indi
+from aftc_flight.controllers.indi_kernel import pack_indi
 from aftc_flight.flight import runner
 from aftc_flight.flight import setup as flight_setup
 from aftc_flight.scenario import load_scenario
@@ -25,6 +25,26 @@ from aftc_flight.scenario import load_scenario
 ROOT = Path(__file__).resolve().parents[2]
 pytestmark = pytest.mark.jsbsim
 _REF_KW = {"engine": "python"} if "engine" in inspect.signature(runner.run).parameters else {}
+
+
+def _naive_twin(c):
+    """The reference controller with the configuration of the package's controller ``c``."""
+    from naive_control import NaiveAdaptive, NaiveINDI
+
+    if c.name == "indi":
+        return NaiveINDI(c.model, c.allocator.config, c.dt_s, c.gains, accel_filter=c.accel_filter,
+                         actuator=c.actuator)
+    return NaiveAdaptive(c.model, c.allocator.config, c.dt_s, c.gains, c.ad)
+
+
+def _fly_reference(sc, controller):
+    """The flight of the reference controller (flown by the loop as a Python controller)."""
+    build = flight_setup.build_controller
+    flight_setup.build_controller = lambda *a, **k: _naive_twin(build(*a, **k))
+    try:
+        return runner.run(sc, controller)
+    finally:
+        flight_setup.build_controller = build
 
 
 def _sc(rel: str, duration_s: float):
@@ -39,19 +59,23 @@ def _sc(rel: str, duration_s: float):
     ("adaptive-ftc", "paper/aileron_triangle.yaml", 20.0),  # the alarm is raised, the weights adapt
     ("adaptive-ftc", "realistic/rudder_hardover.yaml", 16.0)])
 def test_compiled_baselines_fly_the_reference_flight(controller, rel, duration_s):
-    """INDI and the adaptive FTC through their kernels against the reference runner, to 1e-6 in record
-    units (the adaptive FTC's RBF exp is numba's: numpy's can differ in the last bit)."""
+    """INDI and the adaptive FTC through their kernels against the references, to 1e-6 in record units
+    (the adaptive FTC's RBF exp is numba's: numpy's can differ in the last bit); the uncompiled engine
+    gives the compiled flight."""
     sc = _sc(rel, duration_s)
     assert loop.covers(sc, controller) is None
-    ref = runner.run(sc, controller, **_REF_KW)
+    ref = _fly_reference(sc, controller)
     fast = runner.run(sc, controller)
-    assert fast.engine == "compiled" and ref.engine == "python"
+    assert fast.engine == "compiled"
     assert (fast.status, fast.status_time_s) == (ref.status, ref.status_time_s)
     worst = max(float(np.max(np.abs(fast.signals[k] - ref.signals[k]))) for k in ref.signals)
     assert worst <= 1e-6, worst
     assert fast.metrics["tracking_rmse"] == pytest.approx(ref.metrics["tracking_rmse"], rel=1e-7)
     if "hardover_stop" in rel:  # the saturated (redistributing) path was flown
         assert np.max(np.abs(ref.signals["surf_cmd_rudder_right_deg"])) == pytest.approx(30.0)
+    slow = runner.run(sc, controller, **_REF_KW)
+    assert slow.engine == "python" and slow.events == fast.events
+    assert max(float(np.max(np.abs(fast.signals[k] - slow.signals[k]))) for k in fast.signals) <= 1e-9
 
 
 def test_runner_flies_indi_in_its_kernel():
@@ -60,7 +84,8 @@ def test_runner_flies_indi_in_its_kernel():
     assert r.engine == "compiled"
 
 
-def test_drop_in_matches_the_python_controller_step_by_step():
+@pytest.mark.parametrize("engine", ["compiled", "python"])
+def test_indi_matches_the_reference_step_by_step(engine):
     from aftc_flight.controllers.indi import INDIController
     from aftc_flight.flight.runner import set_up_run
 
@@ -81,11 +106,10 @@ def test_drop_in_matches_the_python_controller_step_by_step():
                         surf_pos_rad=rng.normal(0, 0.05, 6), throttle=0.4)
 
     m0 = meas(0.0)
-    ref.reset(m0, trim, 0.4)
-    comp = CompiledINDI(ref)
-    # a second reference in the same state, stepped alongside
-    ref2 = INDIController(ref.model, ref.allocator.config, dt, accel_filter=ref.accel_filter,
-                          actuator=ref._actuator)
+    comp = INDIController(ref.model, ref.allocator.config, dt, accel_filter=ref.accel_filter,
+                          actuator=ref.actuator, engine=engine)
+    comp.reset(m0, trim, 0.4)
+    ref2 = _naive_twin(comp)
     ref2.reset(m0, trim, 0.4)
     for k in range(1, 300):
         m = meas(k * dt)
@@ -108,13 +132,13 @@ def test_pack_refuses_what_it_does_not_cover():
     with pytest.raises(TypeError, match="INDIController"):
         pack_indi(ndi)
     fresh = INDIController(ndi.model, ndi.allocator.config, float(sc.dt_s))
-    with pytest.raises(ValueError, match="not been reset"):
-        pack_indi(fresh)
+    pn, sn, pi, si = pack_indi(fresh)
+    assert si is not fresh.Si and np.array_equal(si, fresh.Si)
 
 
 def test_the_alarm_and_the_weights_are_those_of_the_reference():
-    """After a paper flight with the fault, the kernel's alarm has latched and its weights equal the
-    reference controller's (the weights are the adaptive law's whole state)."""
+    """After a paper flight with the fault, the controller's alarm has latched and its weights are those
+    of the reference flown on the same flight (the weights are the adaptive law's whole state)."""
     from aftc_flight.flight.runner import set_up_run
 
     sc = _sc("paper/aileron_triangle.yaml", 16.0)
@@ -131,10 +155,19 @@ def test_the_alarm_and_the_weights_are_those_of_the_reference():
         runner.run(sc, "adaptive-ftc", **_REF_KW)
     finally:
         flight_setup.build_controller = build
-    ref = captured["ctrl"]
-    assert ref.alarm and np.any(ref.w != 0.0)
-    _, _, pa, sa = pack_adaptive(ref)
-    assert sa[1] == 1.0 and np.array_equal(sa[2:2 + ref.w.size], ref.w.ravel())
+    ctrl = captured["ctrl"]
+    assert ctrl.alarm and np.any(ctrl.w != 0.0)
+    _, _, pa, sa = pack_adaptive(ctrl)
+    assert sa[1] == 1.0 and np.array_equal(sa[2:2 + ctrl.w.size], ctrl.w.ravel())
+    try:
+        flight_setup.build_controller = lambda *a, **k: captured.__setitem__("ref", _naive_twin(build(*a, **k))) \
+            or captured["ref"]
+        runner.run(sc, "adaptive-ftc")
+    finally:
+        flight_setup.build_controller = build
+    ref = captured["ref"]
+    assert ref.alarm
+    np.testing.assert_allclose(ctrl.w, ref.w, rtol=1e-7, atol=1e-9)
     with pytest.raises(TypeError, match="AdaptiveFTCController"):
         _, _, _, _, _, _, _, ndi, _ = set_up_run(sc, "ndi", 1, float(sc.dt_s), 10)
         pack_adaptive(ndi)

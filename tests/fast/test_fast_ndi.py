@@ -1,7 +1,9 @@
-"""Compiled NDI kernels (aftc_flight.controllers.ndi_kernel) against the Python reference classes.
+"""The NDI kernels (aftc_flight.controllers.ndi_kernel, the one implementation) against the slow
+references of tests/naive_control.py (NaiveNDI: seed eqs. (4.22)-(4.27)).
 
 Every block on >= 200 seeded random realistic inputs (tolerance ~1e-12), and ndi_step against
-NDIController.step over Measured/FlightCommand sequences recorded from real JSBSim runs.
+NaiveNDI.step over Measured/FlightCommand sequences recorded from real JSBSim runs; the controller class
+(NDIController) compiled and uncompiled.
 """
 
 import math
@@ -12,15 +14,15 @@ import pytest
 
 from aftc_flight.airframe.data import GANGED_TO_SURFACES, SURFACES
 from aftc_flight.controllers.allocation import Allocator, AllocatorConfig
-from aftc_flight.controllers.allocation import inv3 as py_inv3
-from aftc_flight.controllers.allocation import mul3 as py_mul3
-from aftc_flight.controllers.allocation import priority_wls as py_priority_wls
-from aftc_flight.controllers.allocation import redistributed_pinv as py_redistributed_pinv
 from aftc_flight.controllers.defaults import FlightGains
 from aftc_flight.controllers.filters import ActuatorModel
 from aftc_flight.controllers.interface import FlightCommand, Measured
-from aftc_flight.controllers.laws import inner_ndi_virtual
 from aftc_flight.controllers.ndi import NDIController
+from naive_control import NaiveAllocator, NaiveNDI, alloc_arrays, inner_ndi_virtual, ndi_arrays
+from naive_control import inv3 as py_inv3
+from naive_control import mul3 as py_mul3
+from naive_control import priority_wls as py_priority_wls
+from naive_control import redistributed_pinv as py_redistributed_pinv
 from aftc_flight.controllers import layout as L
 from aftc_flight.controllers import ndi_kernel as K
 from aftc_flight.flight.onboard import AirframeOnboard
@@ -112,10 +114,10 @@ def test_pack_onboard_rejects_other_models():
 
 # ------------------------------------------------------------------ control laws
 def make_pair(model, gains=None, alloc=None, trim_thr=0.42):
-    ref = NDIController(model, alloc or alloc_config(), DT, gains or FlightGains())
+    ref = NaiveNDI(model, alloc or alloc_config(), DT, gains or FlightGains())
     rng = np.random.default_rng(0)
     ref.reset(rand_measured(rng), np.zeros(6), trim_thr)
-    p, s = K.pack_ndi(ref)
+    p, s = ndi_arrays(ref)
     return ref, p, s
 
 
@@ -189,8 +191,8 @@ def rand_b(rng, model):
 
 def test_ganged_virtual_and_to_surfaces(model):
     rng = np.random.default_rng(41)
-    alloc = Allocator(alloc_config())
-    pa, _ = K.pack_alloc(alloc)
+    alloc = NaiveAllocator(alloc_config())
+    pa, _ = alloc_arrays(alloc)
     v = np.empty(3)
     vi = np.empty(3)
     u = np.empty(6)
@@ -269,10 +271,10 @@ FAILED_SETS = {"rudder_left": [(4, None, 0.05)], "aileron_right_at": [(1, 0.087,
 @pytest.mark.parametrize("failed", sorted(FAILED_SETS))
 def test_allocate_reconfigured(model, failed):
     rng = np.random.default_rng(61)
-    alloc = Allocator(alloc_config())
+    alloc = NaiveAllocator(alloc_config())
     for j, pos, c in FAILED_SETS[failed]:
         alloc.declare_failed(SURFACES[j], pos, command_rad=c)
-    pa, sa = K.pack_alloc(alloc)
+    pa, sa = alloc_arrays(alloc)
     # declare_failed on the kernel state gives the same state as packing the declared Allocator
     sa2 = np.zeros(sa.size)
     for j, pos, c in FAILED_SETS[failed]:
@@ -301,23 +303,23 @@ def test_allocate_reconfigured(model, failed):
 
 
 def test_readmit_clears_the_kernel_state_like_the_allocator():
-    alloc = Allocator(alloc_config())
+    alloc = NaiveAllocator(alloc_config())
     alloc.declare_failed(SURFACES[4], None, command_rad=0.05)
     alloc.declare_failed(SURFACES[1], 0.087)
-    _, sa = K.pack_alloc(alloc)
+    _, sa = alloc_arrays(alloc)
     alloc.readmit(SURFACES[4])
     K.readmit(sa, 4)
-    assert np.array_equal(sa, K.pack_alloc(alloc)[1])
+    assert np.array_equal(sa, alloc_arrays(alloc)[1])
     alloc.readmit(SURFACES[1])
     K.readmit(sa, 1)
-    assert np.array_equal(sa, K.pack_alloc(alloc)[1])
+    assert np.array_equal(sa, alloc_arrays(alloc)[1])
     assert not K.reconfigured(sa)
 
 
 def test_allocate_ganged_with_offset(model):
     rng = np.random.default_rng(71)
-    alloc = Allocator(alloc_config())
-    pa, sa = K.pack_alloc(alloc)
+    alloc = NaiveAllocator(alloc_config())
+    pa, sa = alloc_arrays(alloc)
     assert not K.reconfigured(sa)
     u = np.empty(6)
     ch = np.empty(3)
@@ -367,11 +369,12 @@ def test_ndi_step_random_inputs(model):
         assert np.all(out[L.O_FAULT_EST:] == 0.0)
 
 
-def test_compiled_ndi_is_a_controller(model):
+@pytest.mark.parametrize("engine", ["compiled", "python"])
+def test_ndi_controller_equals_the_reference(model, engine):
     rng = np.random.default_rng(101)
     alloc = alloc_config()
-    ref = NDIController(model, alloc, DT)
-    comp = K.CompiledNDI(model, alloc, DT)
+    ref = NaiveNDI(model, alloc, DT)
+    comp = NDIController(model, alloc, DT, engine=engine)
     m0 = rand_measured(rng)
     trim = rng.uniform(-0.02, 0.02, 6)
     ref.reset(m0, trim, 0.4)
@@ -383,8 +386,6 @@ def test_compiled_ndi_is_a_controller(model):
         assert close(b.surf_cmd_rad, a.surf_cmd_rad) and close(b.throttle_cmd, a.throttle_cmd)
         assert a.diagnostics.keys() == b.diagnostics.keys()
         assert close(list(b.diagnostics.values()), list(a.diagnostics.values()))
-    with pytest.raises(ValueError, match="unknown surface"):
-        comp.declare_failed("flap")
 
 
 # ------------------------------------------------------------------ recorded JSBSim runs
@@ -450,11 +451,11 @@ def recorded():
 
 
 def _replay(made, declare=()):
-    """ndi_step vs a fresh NDIController over the recorded sequence; ``declare``: (step, j, pos, cmd)."""
+    """ndi_step vs a fresh NaiveNDI over the recorded sequence; ``declare``: (step, j, pos, cmd)."""
     rec = made["rec"]
-    ref = NDIController(made["model"], made["alloc"], made["dt"])
+    ref = NaiveNDI(made["model"], made["alloc"], made["dt"])
     ref.reset(*rec.reset_args)
-    p, s = K.pack_ndi(ref)
+    p, s = ndi_arrays(ref)
     out = np.zeros(L.N_OUT)
     worst_u = worst_thr = 0.0
     sat = 0
@@ -491,7 +492,8 @@ def test_ndi_step_recorded_with_declared_failures(recorded, declare):
 
 @pytest.mark.jsbsim
 def test_compiled_ndi_flies_the_same_run(recorded, monkeypatch):
-    """The runner flying CompiledNDI gives the reference run's surface commands (closed loop)."""
+    """The runner flying the reference NaiveNDI (a Python controller) gives the NDIController's run's
+    surface commands (closed loop)."""
     from aftc_flight.flight import runner
     from aftc_flight.flight import setup as flight_setup
     from aftc_flight.scenario.loader import load_scenario_file
@@ -500,7 +502,7 @@ def test_compiled_ndi_flies_the_same_run(recorded, monkeypatch):
     orig = flight_setup.build_controller
 
     def build(name, model, alloc, dt_s, *a, **kw):
-        return K.CompiledNDI(model, alloc, dt_s) if name == "ndi" else orig(name, model, alloc, dt_s, *a, **kw)
+        return NaiveNDI(model, alloc, dt_s) if name == "ndi" else orig(name, model, alloc, dt_s, *a, **kw)
 
     monkeypatch.setattr(flight_setup, "build_controller", build)
     res = runner.run(sc, "ndi", **_PYTHON_ENGINE)
@@ -508,22 +510,6 @@ def test_compiled_ndi_flies_the_same_run(recorded, monkeypatch):
     for s_ in SURFACES:
         a, b = res.signals[f"surf_cmd_{s_}_deg"], res_ref.signals[f"surf_cmd_{s_}_deg"]
         assert a.shape == b.shape and np.max(np.abs(a - b)) <= 1e-8  # deg
-
-
-def test_pack_mid_run_continues_identically(model):
-    """pack_ndi of a controller with non-zero integrators and a declared surface continues it."""
-    rng = np.random.default_rng(111)
-    ref, _, _ = make_pair(model)
-    for k in range(40):
-        ref.step(rand_measured(rng, k * DT), rand_command(rng))
-    ref.allocator.declare_failed("rudder_right", 0.03, command_rad=0.01)
-    comp = K.CompiledNDI.from_controller(ref)
-    assert np.any(comp.S[K.S_XI:K.S_XI + 3] != 0.0) and comp.S[K.S_VT_INTEG] != 0.0
-    for k in range(40, 120):
-        m, cmd = rand_measured(rng, k * DT), rand_command(rng)
-        a, b = ref.step(m, cmd), comp.step(m, cmd)
-        assert close(b.surf_cmd_rad, a.surf_cmd_rad, atol=1e-11) and close(b.throttle_cmd, a.throttle_cmd)
-        assert b.surf_cmd_rad[5] == 0.01  # frozen command of the declared surface
 
 
 @pytest.mark.parametrize("field,value", [("x_out_rad", [0.01, math.nan, 0.2]), ("vt_mps", math.nan),
@@ -539,7 +525,7 @@ def test_non_finite_inputs_propagate_like_the_reference(model, field, value, dec
     ref, p, s = make_pair(model)
     if declared:
         ref.allocator.declare_failed("rudder_left", None, command_rad=0.0)
-        p, s = K.pack_ndi(ref)
+        p, s = ndi_arrays(ref)
     o = ref.step(m, cmd)
     out = np.zeros(L.N_OUT)
     K.ndi_step(p, s, K.pack_measured(m), K.pack_command(cmd), out)
@@ -575,19 +561,23 @@ def test_ndi_step_over_recorded_loss_of_control():
 
 
 def test_pack_ndi_of_active_ftc_gives_its_ndi_part(model):
-    """pack_ndi on an ActiveFTCController (subclass): its rate_command/throttle."""
+    """pack_ndi on an ActiveFTCController (subclass): its NDI arrays, whose rate command and throttle are
+    the reference's."""
     from aftc_flight.controllers.active_ftc import ActiveFTCController
     rng = np.random.default_rng(141)
     act = ActiveFTCController(model, alloc_config(), DT, actuator=(0.0424, 0.02, 250 * D2R))
-    act.reset(rand_measured(rng), np.zeros(6), 0.37)
+    m0 = rand_measured(rng)
+    act.reset(m0, np.zeros(6), 0.37)
+    ref = NaiveNDI(model, alloc_config(), DT)
+    ref.reset(m0, np.zeros(6), 0.37)
     p, s = K.pack_ndi(act)
-    assert s[K.S_THR_TRIM] == 0.37
+    assert s[K.S_THR_TRIM] == 0.37 and s is not act.S and act.Sn is act.S
     wc = np.empty(3)
     for k in range(60):
         m, cmd = rand_measured(rng, k * DT), rand_command(rng)
         K.rate_command(p, s, K.pack_measured(m), K.pack_command(cmd), wc)
-        assert close(wc, act.rate_command(m, cmd))
-        assert close(K.throttle(p, s, K.pack_measured(m), K.pack_command(cmd)), act.throttle(m, cmd))
+        assert close(wc, ref.rate_command(m, cmd))
+        assert close(K.throttle(p, s, K.pack_measured(m), K.pack_command(cmd)), ref.throttle(m, cmd))
 
 
 def test_ndi_reset_equals_packing_a_reset_controller(model):
@@ -599,15 +589,75 @@ def test_ndi_reset_equals_packing_a_reset_controller(model):
     K.declare_failed(s[K.S_ALLOC:K.S_ALLOC_END], 2, True, 0.1, True, 0.05)
     K.ndi_reset(p, s, 0.55)
     ref.reset(rand_measured(rng), np.zeros(6), 0.55)
-    p2, s2 = K.pack_ndi(ref)
+    p2, s2 = ndi_arrays(ref)
     assert np.array_equal(p, p2)
     assert np.array_equal(s[:K.S_ALLOC_END], s2[:K.S_ALLOC_END]) and not K.reconfigured(s[K.S_ALLOC:K.S_ALLOC_END])
 
 
-def test_pack_ndi_of_compiled_ndi_copies_its_state(model):
+def test_pack_ndi_copies_the_controllers_state(model):
     rng = np.random.default_rng(161)
-    comp = K.CompiledNDI(model, alloc_config(), DT)
+    comp = NDIController(model, alloc_config(), DT)
     comp.reset(rand_measured(rng), np.zeros(6), 0.4)
     comp.step(rand_measured(rng), rand_command(rng))
     p, s = K.pack_ndi(comp)
     assert np.array_equal(p, comp.P) and np.array_equal(s, comp.S) and s is not comp.S
+
+
+def test_declared_surface_through_the_controller(model):
+    """NDIController.declare_failed acts on the kernel's allocator: the surface is reported failed and
+    held at the frozen command, as the reference's allocator does."""
+    rng = np.random.default_rng(171)
+    ref, _, _ = make_pair(model)
+    comp = NDIController(model, alloc_config(), DT)
+    m0 = rand_measured(rng)
+    ref.reset(m0, np.zeros(6), 0.4)
+    comp.reset(m0, np.zeros(6), 0.4)
+    ref.allocator.declare_failed("rudder_right", 0.03, command_rad=0.01)
+    comp.declare_failed("rudder_right", 0.03, command_rad=0.01)
+    assert comp.failed_surfaces == ("rudder_right",)
+    for k in range(40):
+        m, cmd = rand_measured(rng, k * DT), rand_command(rng)
+        a, b = ref.step(m, cmd), comp.step(m, cmd)
+        assert close(b.surf_cmd_rad, a.surf_cmd_rad, atol=1e-11) and b.surf_cmd_rad[5] == 0.01
+    with pytest.raises(ValueError, match="unknown surface"):
+        comp.declare_failed("flap")
+
+
+@pytest.mark.parametrize("engine", ["compiled", "python"])
+def test_allocator_equals_the_reference(model, engine):
+    """The package's Allocator (the allocation kernels) against NaiveAllocator: ganged, with failed
+    surfaces (re-ganged and the bounded least squares), re-admission, reset, and its reports."""
+    rng = np.random.default_rng(181)
+    cfg = alloc_config()
+    got, ref = Allocator(cfg, engine=engine), NaiveAllocator(cfg)
+    assert np.array_equal(got.ganging, ref.ganging) and np.array_equal(got.channel_limits_rad, ref._ch_lim)
+    plan = {40: ("declare", "aileron_left", 0.05, None), 80: ("declare", "rudder_right", None, 0.01),
+            120: ("readmit", "aileron_left"), 160: ("declare", "rudder_left", None, None), 200: ("reset",)}
+    for k in range(240):
+        if k in plan:
+            act = plan[k]
+            for a in (got, ref):
+                if act[0] == "declare":
+                    a.declare_failed(act[1], act[2], command_rad=act[3])
+                elif act[0] == "readmit":
+                    a.readmit(act[1])
+                else:
+                    a.reset()
+            assert got.failed == ref.failed and got.reconfigured == ref.reconfigured
+        m = rand_measured(rng, k * DT, big=k % 9 == 0)
+        f, b = model.inner(m)
+        nu = rng.normal(0.0, 40.0 if k % 7 == 0 else 8.0, 3)
+        off = rng.normal(0.0, 0.02, 3)
+        u_ref, ch_ref = ref.allocate(b, nu, m.surf_pos_rad, channel_offset=off)
+        u, ch = got.allocate(b, nu, m.surf_pos_rad, channel_offset=off)
+        assert close(u, u_ref, rtol=1e-9, atol=1e-11) and close(ch, ch_ref, rtol=1e-9, atol=1e-11), k
+        if not ref.reconfigured:
+            assert close(got.ganged_virtual(b, nu), ref.ganged_virtual(b, nu), rtol=1e-11, atol=1e-12)
+            v = rng.normal(0.0, 0.3, 3)
+            assert close(got.to_surfaces(v), ref.to_surfaces(v.tolist()))
+    with pytest.raises(ValueError, match="unknown surface"):
+        got.declare_failed("flap")
+    with pytest.raises(ValueError, match="6 surfaces"):
+        Allocator(AllocatorConfig(SURFACES[:5], GANGED_TO_SURFACES[:5], cfg.u_min_rad[:5], cfg.u_max_rad[:5],
+                                  np.ones(5)))
+

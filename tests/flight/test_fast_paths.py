@@ -56,7 +56,7 @@ def test_clip_float_matches_numpy_including_nan():
 
 
 def test_inv3_and_mul3_match_numpy_solve():
-    from aftc_flight.controllers.allocation import inv3, mul3
+    from naive_control import inv3, mul3
 
     rng = np.random.default_rng(5)
     for _ in range(200):
@@ -72,7 +72,7 @@ def test_inv3_and_mul3_match_numpy_solve():
 
 @pytest.mark.parametrize("alpha, beta", [(0.05, 0.0), (0.3, -0.2), (-0.4, 0.6)])
 def test_apply_g_out_inverse_equals_the_matrix_form(alpha, beta):
-    from aftc_flight.controllers.laws import apply_g_out_inverse, g_out_inverse
+    from naive_control import apply_g_out_inverse, g_out_inverse
 
     v = np.array([0.3, -1.2, 0.7])
     assert np.allclose(apply_g_out_inverse(alpha, beta, v.tolist()), g_out_inverse(alpha, beta) @ v,
@@ -139,9 +139,15 @@ def test_iir_bank_equals_vectorised_form_bit_for_bit(order):
     assert np.array_equal(f.z, z)
 
 
-def test_indi_unsaturated_step_equals_redistributed_pinv():
-    from aftc_flight.controllers.allocation import redistributed_pinv
-    from aftc_flight.controllers.indi import _unsaturated_step
+@pytest.mark.parametrize("engine", ["compiled", "python"])
+def test_indi_unsaturated_step_equals_redistributed_pinv(engine):
+    """The INDI kernel's first pass (an invertible, well-conditioned g_in, nothing saturated) is the
+    redistributed pseudo-inverse's answer; it declines only when that pass leaves a limit."""
+    from aftc_flight import jit
+    from naive_control import redistributed_pinv
+    from aftc_flight.controllers.indi_kernel import _unsaturated_step as kern
+
+    step = kern if engine == "compiled" else jit.python(kern)
 
     rng = np.random.default_rng(9)
     lim = np.array([0.4, 0.3, 0.5])
@@ -151,7 +157,8 @@ def test_indi_unsaturated_step_equals_redistributed_pinv():
         v_pref = rng.uniform(-0.3, 0.3, 3)
         nu = g @ v_pref + rng.normal(0, 5, 3)
         ref, _ = redistributed_pinv(g, nu, -lim, lim, np.ones(3), u_pref=v_pref)
-        got = _unsaturated_step(g, nu, lim.tolist(), v_pref.tolist())
+        v = np.zeros(3)
+        got = v if step(g, np.linalg.inv(g), nu, lim, v_pref, v) else None
         if got is not None:
             hits += 1
             assert np.allclose(got, ref, rtol=1e-10, atol=1e-12)

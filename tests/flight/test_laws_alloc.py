@@ -5,9 +5,10 @@ import math
 import numpy as np
 import pytest
 
-from aftc_flight.controllers import laws
-from aftc_flight.controllers.allocation import Allocator, AllocatorConfig, redistributed_pinv
-from aftc_flight.controllers.adaptive import rbf_features, weight_update
+import naive_control as laws
+from aftc_flight.controllers.allocation import AllocatorConfig
+from naive_control import NaiveAllocator as Allocator, redistributed_pinv
+from naive_control import rbf_features, weight_update
 from aftc_flight.controllers.filters import ActuatorModel, IIR, lag_coeffs, lowpass2_coeffs
 from aftc_flight.flight.guidance import prefilter
 
