@@ -16,18 +16,34 @@ product on 64 vectors at each call and picks the form that reproduces it exactly
 
 from __future__ import annotations
 
+import math
+from fractions import Fraction
+
 import numpy as np
 from llvmlite import ir
 from numba.core import types
-from numba.extending import intrinsic
+from numba.extending import intrinsic, overload
 
 from ..jit import kernel
 
 FORM_FMA, FORM_PLAIN = 1, 2
 
 
+def _fma(a: float, b: float, c: float) -> float:
+    """a·b + c with one rounding (exact rational arithmetic, then one rounding to float: what
+    ``llvm.fma.f64`` gives compiled, where this function is :func:`_fma_llvm`; ``math.fma`` is
+    Python 3.13's). Non-finite operands: IEEE's a·b + c (the same NaN and infinities)."""
+    if not (math.isfinite(a) and math.isfinite(b) and math.isfinite(c)):
+        return a * b + c
+    exact = Fraction(a) * Fraction(b) + Fraction(c)
+    try:
+        return float(exact)
+    except OverflowError:
+        return math.inf if exact > 0 else -math.inf
+
+
 @intrinsic
-def _fma(typingctx, a, b, c):
+def _fma_llvm(typingctx, a, b, c):
     """LLVM ``llvm.fma.f64``: a·b + c with one rounding (software fallback where the CPU has none)."""
     sig = types.float64(types.float64, types.float64, types.float64)
 
@@ -37,6 +53,11 @@ def _fma(typingctx, a, b, c):
         return builder.call(fn, args)
 
     return sig, codegen
+
+
+@overload(_fma, jit_options={"cache": True})
+def _fma_compiled(a, b, c):
+    return lambda a, b, c: _fma_llvm(a, b, c)
 
 
 @kernel
