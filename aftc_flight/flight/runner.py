@@ -135,7 +135,8 @@ def run(scenario, controller: str, *, seed: int | None = None, sinks: Sequence =
     (:func:`aftc_flight.fast.loop.run`, the same numbers to rounding, ``RunResult.engine ==
     "compiled"``) whenever :func:`aftc_flight.fast.loop.covers` accepts the run, else through this
     reference loop, with the reason in ``RunMeta.extra["engine_fallback"]``; ``"python"`` always
-    flies this loop.
+    flies this loop, with the controller's kernels uncompiled (:func:`aftc_flight.jit.python`: nothing is
+    compiled for the controller; the fallback of ``"auto"`` keeps them compiled).
     """
     if engine not in ENGINES:
         raise ValueError(f"engine must be one of {', '.join(ENGINES)}, got {engine!r}")
@@ -164,8 +165,9 @@ def run(scenario, controller: str, *, seed: int | None = None, sinks: Sequence =
     if refused:
         return fail(f"faults[{refused[0][0]}]: {refused[0][1]}")
     try:
-        io, model, data, u_min, u_max, rate, sensors, ctrl, injector = set_up_run(scenario, controller, seed,
-                                                                                  dt, n_steps, fdm)
+        io, model, data, u_min, u_max, rate, sensors, ctrl, injector = set_up_run(
+            scenario, controller, seed, dt, n_steps, fdm,  # the controllers' kernels uncompiled too
+            engine="python" if engine == "python" else "compiled")
     except (ValueError, RuntimeError) as e:
         return fail(str(e).splitlines()[0])
 
