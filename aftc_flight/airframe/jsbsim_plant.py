@@ -56,6 +56,39 @@ PILOT_PROPS = (
 #: MIL-F-8785C turbulence: (wind speed at 20 ft in kt, probability-of-exceedance index)
 TURBULENCE = {"none": (0.0, 0), "light": (15.0, 3), "moderate": (30.0, 4), "severe": (45.0, 6)}
 
+#: JSBSim's gust generator (``FGWinds``, reseeded through ``atmosphere/randomseed``) is a
+#: ``RandomNumberGenerator`` over ``std::default_random_engine`` (JSBSim ``src/FGJSBBase.h``), which is
+#: ``minstd_rand0`` in libstdc++ and libc++: x <- 16807 x mod (2^31 - 1), a single cycle through the
+#: states 1 .. 2^31 - 2. A seed that is 0 modulo 2^31 - 1 starts it at state 1, as seed 1 does (C++
+#: standard, [rand.eng.lcong]: "if c mod m is 0 and s mod m is 0, x0 = 1"), so handing the run seed over
+#: as it is makes seeds 0 and 1 fly the same gusts (and s, s + 2^31 - 1 too).
+MINSTD_MODULUS = 2**31 - 1
+MINSTD_MULTIPLIER = 16807
+#: engine draws between the first states of consecutive run seeds (:func:`turbulence_generator_seed`).
+#: A frame of Milspec/Tustin turbulence takes four normal deviates (``FGWinds::Turbulence``), each
+#: about 2.5 engine draws (libstdc++'s polar method: two ``generate_canonical<double>`` of two 31-bit
+#: draws per attempt, accepted with probability pi/4, two deviates per accepted pair), so about 10
+#: draws a frame: 2^20 draws are about 14 minutes of flight at 120 Hz.
+TURBULENCE_STREAM_STRIDE = 2**20
+
+
+def turbulence_generator_seed(seed: int) -> int:
+    """The state JSBSim's gust generator starts from for run seed ``seed`` (an integer >= 0).
+
+    ``16807^((seed + 1)·2^20) mod (2^31 - 1)``: the generator's single cycle advanced
+    ``(seed + 1)·TURBULENCE_STREAM_STRIDE`` draws from state 1 (:data:`MINSTD_MODULUS`). Seeds
+    ``0 .. 2046`` therefore start 2^20 draws apart on the cycle: their gust histories are different and
+    do not share a stretch for flights shorter than the stride (about 14 minutes at 120 Hz; a longer
+    flight of seed s runs into the start of seed s + 1's history). The value is in 1 .. 2^31 - 2, so it
+    reaches ``FGWinds::SetRandomSeed(int)`` unchanged. On a standard library whose
+    ``default_random_engine`` is another engine (MSVC: ``mt19937``) distinct values still give
+    distinct streams.
+    """
+    s = int(seed)
+    if s < 0:
+        raise ValueError(f"turbulence seed must be >= 0, got {seed!r}")
+    return pow(MINSTD_MULTIPLIER, (s + 1) * TURBULENCE_STREAM_STRIDE, MINSTD_MODULUS)
+
 
 #: residual accelerations accepted after a trim (JSBSim sometimes prints a failure without raising)
 TRIM_TOL_MPS2 = 0.05
@@ -663,13 +696,19 @@ class JSBSimPlant:
     def set_turbulence(self, level: str, seed: int | None = None) -> None:
         """JSBSim MIL-F-8785C (Dryden) turbulence: none | light | moderate | severe.
 
-        ``seed`` reseeds JSBSim's turbulence generator (``atmosphere/randomseed``; JSBSim's own default
-        gives one fixed gust history, the same as seed 1), so that different seeds fly different gusts.
+        ``seed`` (an integer >= 0) reseeds JSBSim's turbulence generator (``atmosphere/randomseed``)
+        at the state :func:`turbulence_generator_seed` gives, so that every seed flies its own gust
+        history and the same seed the same one; None keeps the generator as it is (JSBSim's own
+        default is one fixed history).
         """
         if level not in TURBULENCE:
             raise PlantError(f"unknown turbulence level {level!r}; known: {', '.join(TURBULENCE)}")
         if seed is not None:
-            self.set("atmosphere/randomseed", float(int(seed)))
+            try:
+                state = turbulence_generator_seed(seed)
+            except (TypeError, ValueError) as e:
+                raise PlantError(str(e)) from None
+            self.set("atmosphere/randomseed", float(state))
         kt, sev = TURBULENCE[level]
         self.set("atmosphere/turb-type", 3.0 if level != "none" else 0.0)
         self.set("atmosphere/turbulence/milspec/windspeed_at_20ft_AGL-fps", kt * 1852.0 / 3600.0 / FT)

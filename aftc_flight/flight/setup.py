@@ -21,7 +21,8 @@ from .onboard import AirframeOnboard
 from .plant import JSBSimIO
 from .sensors import FAULT_CHANNELS, SensorModel
 
-__all__ = ["CHANNELS", "SENSOR_FAULT_SIGNALS", "signal_names", "surface_limits", "build_controller", "set_up_run"]
+__all__ = ["CHANNELS", "SENSOR_FAULT_SIGNALS", "SENSOR_NOISE_STREAM", "signal_names", "surface_limits",
+           "sensor_noise_rng", "build_controller", "set_up_run"]
 
 R2D = 180.0 / math.pi
 D2R = math.pi / 180.0
@@ -30,6 +31,24 @@ T_PINV = np.linalg.pinv(GANGED_TO_SURFACES)
 #: step-record name and factor from SI of each sensor fault channel's ``sensor_fault_*`` signal
 SENSOR_FAULT_SIGNALS = tuple((c, f"sensor_fault_{c}_" + ("mps" if c == "vt" else "dps" if c in "pqr" else "deg"),
                               1.0 if c == "vt" else R2D) for c in FAULT_CHANNELS)
+
+
+#: spawn key of the sensor-noise stream (:func:`sensor_noise_rng`)
+SENSOR_NOISE_STREAM = 1
+
+
+def sensor_noise_rng(seed: int) -> np.random.Generator:
+    """The sensor model's noise generator for run seed ``seed``: numpy's ``SeedSequence(seed,
+    spawn_key=(SENSOR_NOISE_STREAM,))``.
+
+    Each seed gets its own stream (SeedSequence hashes the seed), and the spawn key keeps it apart from
+    the faults' streams, which are ``default_rng(seed * 1000 + i)`` for fault ``i``
+    (:mod:`aftc_flight.flight.faults`): a plain ``default_rng(seed)`` would be, for seed 0, the very
+    stream of fault 0 (its intermittent switching times, dropout draws or noise), and for seed ``s``
+    that of run seed 0's fault ``s``. JSBSim's gusts have their own generator
+    (:func:`aftc_flight.airframe.jsbsim_plant.turbulence_generator_seed`).
+    """
+    return np.random.default_rng(np.random.SeedSequence(int(seed), spawn_key=(SENSOR_NOISE_STREAM,)))
 
 
 def signal_names() -> tuple[str, ...]:
@@ -111,7 +130,7 @@ def set_up_run(scenario, controller: str, seed: int, dt: float, n_steps: int, fd
              ini.trim)
     # the run's seed also seeds JSBSim's gust generator (each seed flies its own gust history)
     io.set_environment(scenario.environment.turbulence, scenario.environment.wind_ned_mps, seed)
-    rng = np.random.default_rng(seed)
+    rng = sensor_noise_rng(seed)
     sensors = SensorModel(dt, dict(scenario.sensors.noise), dict(scenario.sensors.bias),
                           scenario.sensors.angular_accel, rng, faults=sensor_faults(scenario.faults, seed),
                           links=sensor_links(scenario.faults, seed, dt, n_steps))
