@@ -49,8 +49,9 @@ def main(paths: list[str]) -> int:
             fdi = ""
             if "detection" in r.metrics:
                 d = r.metrics["detection"]
-                delays = ", ".join(f"{k} {v['delay_s']:.2f}s" if v["delay_s"] is not None else f"{k} missed"
-                                   for k, v in d.items())
+                delays = ", ".join(f"{k} {v['detection_delay_from_onset_s']:.2f}s from onset "
+                                   f"({v['detection_delay_from_threshold_s']:+.2f}s from the threshold crossing)"
+                                   if v["detection_s"] is not None else f"{k} missed" for k, v in d.items())
                 est = {k: round(v, 3) for k, v in r.metrics["estimate_rmse_deg"].items() if v is not None}
                 fdi = (f"delay {delays}; est RMSE {est} deg; false alarms "
                        f"{r.metrics['false_alarms']['count']}; isolation ok {r.metrics['isolation']['correct']}")

@@ -5,9 +5,9 @@ of scenarios/realistic/, 2 worker processes).
 
 Table 1 (the headline: does the active FTC at least halve NDI's error, act/ndi ≤ 0.5?): per
 scenario, status and plain RMSE (deg, seed eq. 4.31, against the command) on the faulted axis for
-active FTC / NDI / INDI / adaptive FTC, the active-FTC/NDI ratio, the active FTC's detection delay per
-faulted channel (with the largest true fault in deg: a delay means little for a fault under 3°), its
-false alarms, and the surfaces it declared failed. The fault-free flight reports the worst axis.
+active FTC / NDI / INDI / adaptive FTC, the active-FTC/NDI ratio, the active FTC's detection delay from
+the fault's onset per faulted channel (with the largest true fault in deg: a delay means little for a
+fault under 3°), its false alarms, and the surfaces it declared failed. The fault-free flight reports the worst axis.
 
 Table 2 (explains table 1; ``--no-paired`` skips it): each controller also flies the scenario's
 fault-free twin (:func:`aftc_flight.flight.metrics.fault_free_twin`: same seed, hence the same gust
@@ -60,7 +60,8 @@ def _one(job: tuple[str, str, bool]) -> dict:
            "message": r.message, "time_s": r.time_s,
            "true": {ax: r.signals[f"true_{ax}"] for ax in ("beta_deg", "alpha_deg", "mu_deg")}}
     if ctrl == "active-ftc" and not twin:
-        out["detection"] = {k: v.get("delay_s") for k, v in r.metrics.get("detection", {}).items()}
+        out["detection"] = {k: v.get("detection_delay_from_onset_s")
+                            for k, v in r.metrics.get("detection", {}).items()}
         # largest true fault per detected channel (deg): the "delay <= 0.5 s for faults >= 3 deg" item
         out["max_fault"] = {k: float(np.max(np.abs(r.signals[f"fault_true_{k}_deg"])))
                             for k in out["detection"] if f"fault_true_{k}_deg" in r.signals}
@@ -113,7 +114,7 @@ def main(argv: list[str] | None = None) -> int:
                                     for p in paths if scs[p].faults}
 
     print(f"{'scenario':30s} {'axis':5s} {'active':>7s} {'ndi':>7s} {'indi':>7s} {'adapt':>7s} {'act/ndi':>7s} "
-          f"{'pair a/n':>8s}  detection delay / false alarms / declared failed (active FTC)")
+          f"{'pair a/n':>8s}  detection delay from onset / false alarms / declared failed (active FTC)")
     notes = []
     for p in paths:
         axis = axes[p]

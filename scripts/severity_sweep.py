@@ -62,7 +62,7 @@ def _one(job: tuple[str, float, str, int]) -> dict:
     r = runner.run(sc, ctrl)
     axis = faulted_axis(sc.faults[0].channel)
     det = r.metrics.get("detection", {}) if ctrl == "active-ftc" else {}
-    delays = [d.get("delay_s") for d in det.values()]
+    delays = [d.get("detection_delay_from_onset_s") for d in det.values()]
     return {"status": r.status, "rmse": r.metrics["tracking_rmse"][axis],
             "delay": min((d for d in delays if d is not None), default=None) if delays else None}
 

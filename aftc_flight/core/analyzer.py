@@ -76,7 +76,7 @@ def analyzer_state_view(buf, n):
     return AnalyzerState(buf[0:n], buf[n:2 * n], buf[2 * n:3 * n])
 
 
-@kernel
+@kernel(_nrt=False)
 def analyzer_step(par, st, t_s, alarms, rho, declared_out):
     """One sample of seed Algorithm 1 (sec. 5.4.3), generalised (module docstring).
 

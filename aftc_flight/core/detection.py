@@ -62,7 +62,7 @@ def detector_state_view(buf, n):
     return DetectorState(buf[0:n], buf[n:2 * n], buf[2 * n:3 * n])
 
 
-@kernel
+@kernel(_nrt=False)
 def detector_step(par, st, t_s, x, change_out):
     """One sample ``x`` (per channel) of the threshold detector with persistence and hysteresis.
 

@@ -18,6 +18,11 @@ Conventions (the seed reports RMSE only; these rules are ours, stated so results
      (true detection of the earlier fault, or false alarm if it was raised with no fault present).
   2. otherwise the first episode whose detection time lies in the window; delay = detection - onset.
   3. otherwise the fault is a **missed detection**.
+
+  The delay is measured from the fault's onset (``detection_delay_from_onset_s`` in
+  :func:`detection_summary`; ``delay_s`` and ``detection_delay_s`` are the same numbers under their
+  older names). A plant whose faults grow from zero also reports the delay from the moment the true
+  fault first exceeds the detection threshold (the YF-22: :mod:`aftc_flight.flight.metrics`).
 - False alarms per hour are counted over the fault-free time of the run on that channel (the time
   outside every window), summed over channels.
 - Isolation is correct when the set of alarmed channels equals the set of truly faulty channels.
@@ -204,24 +209,28 @@ def detection_summary(records: Iterable, faults: Mapping[str, Sequence[tuple[flo
                       channels: Sequence[str], duration_s: float, grace_s: float = 1.0) -> dict:
     """JSON-ready summary for ``RunResult.metrics``.
 
-    Keys: ``detection_delay_s`` ``{channel: [delay_s or None per fault]}``; ``false_alarms``
+    Keys: ``detection_delay_from_onset_s`` ``{channel: [delay from the onset in s, or None, per fault]}``
+    (also as ``detection_delay_s``, its older name); ``false_alarms``
     (:func:`false_alarms`); ``missed_detections``: sorted **channel names** with at least one missed
     fault (the results-file form, the same as the flight plant's); ``missed_faults``: ``[{"channel",
     "onset_s"}]`` per missed fault; ``fault_detections``: one record per fault ``{"channel", "onset_s",
-    "end_s" (None if unbounded), "detected", "detection_s", "delay_s", "already_alarmed"}``; ``grace_s``.
+    "end_s" (None if unbounded), "detected", "detection_s", "detection_delay_from_onset_s", "delay_s"
+    (the same number), "already_alarmed"}``; ``grace_s``.
     """
     recs = list(records)
     matches = match_faults(recs, faults, grace_s)
     missed = [(ch, m.onset_s) for ch in sorted(matches) for m in matches[ch] if not m.detected]
+    delays = {ch: [m.delay_s for m in ms] for ch, ms in matches.items()}
     return {
-        "detection_delay_s": {ch: [m.delay_s for m in ms] for ch, ms in matches.items()},
+        "detection_delay_from_onset_s": delays,
+        "detection_delay_s": {ch: list(v) for ch, v in delays.items()},
         "false_alarms": false_alarms(recs, faults, channels, duration_s, grace_s),
         "missed_detections": sorted({ch for ch, _ in missed}),
         "missed_faults": [{"channel": c, "onset_s": t} for c, t in missed],
         "fault_detections": [
             {"channel": m.channel, "onset_s": m.onset_s, "end_s": m.end_s if math.isfinite(m.end_s) else None,
-             "detected": m.detected, "detection_s": m.detection_s, "delay_s": m.delay_s,
-             "already_alarmed": m.already_alarmed}
+             "detected": m.detected, "detection_s": m.detection_s, "detection_delay_from_onset_s": m.delay_s,
+             "delay_s": m.delay_s, "already_alarmed": m.already_alarmed}
             for ch in sorted(matches) for m in matches[ch]],
         "grace_s": grace_s,
     }

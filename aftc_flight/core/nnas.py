@@ -76,7 +76,7 @@ One implementation, numba kernels over named state (:class:`NNASParams`, :class:
 small arrays), :func:`nnas_bank_update` (estimates only) and :func:`nnas_bank_step` (with the
 Theorem 2.2 margin and the η bound). For ``m = n = 1`` the arithmetic is in the order of the former
 plain-float path: ``P H`` and ``Hᵀ P H`` as left-to-right sums, the P update on the upper triangle
-and mirrored, ``tanh(0.5 z)``, λmax(P) in closed form for 3×3 (``eigvalsh`` otherwise).
+and mirrored, ``tanh(0.5 z)``, λmax(P) in closed form for 3×3 (Jacobi rotations otherwise; nothing allocated).
 :class:`NNASBank` is the Python shell: it owns the buffers and calls the kernels, compiled
 (``engine="compiled"``) or as their uncompiled twins (``engine="python"``, :func:`aftc_flight.jit.python`).
 The compiled active FTC and the PEMFC/LFC run kernels call the same kernels on their own buffers.
@@ -296,7 +296,7 @@ class NNASState(NamedTuple):
     rejected: np.ndarray   #: (nc,) non-finite samples held so far
     margin: np.ndarray     #: (nc,) last Theorem 2.2 margin (3.25) (NaN: not computed)
     eta_bound: np.ndarray  #: (nc,) last right side of (3.14) (NaN: not computed)
-    work: np.ndarray       #: (3 p_max + p_max²,) scratch of one channel update (no meaning between calls)
+    work: np.ndarray       #: (3 p_max + 2 p_max²,) scratch of one channel update (no meaning between calls)
 
 
 def nnas_params_size(nc: int, m_max: int, n_max: int) -> int:
@@ -307,7 +307,7 @@ def nnas_params_size(nc: int, m_max: int, n_max: int) -> int:
 def nnas_state_size(nc: int, m_max: int, n_max: int) -> int:
     """Length of the flat buffer behind :class:`NNASState`."""
     p = 1 + m_max + n_max
-    return nc * (p + p * p + 7 + m_max + n_max) + 3 * p + p * p
+    return nc * (p + p * p + 7 + m_max + n_max) + 3 * p + 2 * p * p
 
 
 @kernel
@@ -345,11 +345,11 @@ def nnas_state_view(buf, nc, m_max, n_max):
     margin = buf[o + 3 * nc:o + 4 * nc]
     eta_bound = buf[o + 4 * nc:o + 5 * nc]
     o += 5 * nc
-    work = buf[o:o + 3 * p + p * p]
+    work = buf[o:o + 3 * p + 2 * p * p]
     return NNASState(theta, P, R, k, m_hist, e_hist, M, sigma_z, rejected, margin, eta_bound, work)
 
 
-@kernel
+@kernel(_nrt=False)
 def lam_max_sym3(a00, a01, a02, a11, a12, a22):
     """Largest eigenvalue of a symmetric 3x3 matrix (closed form, trigonometric)."""
     p1 = a01 * a01 + a02 * a02 + a12 * a12
@@ -371,19 +371,63 @@ def lam_max_sym3(a00, a01, a02, a11, a12, a22):
     return q + 2.0 * p * math.cos(phi)
 
 
-@kernel
-def _lam_max(P, p):
-    """λmax of the symmetric ``P[:p, :p]``: closed form for p = 3, LAPACK ``eigvalsh`` otherwise."""
+@kernel(_nrt=False)
+def _lam_max_jacobi(P, n, a):
+    """λmax of the symmetric ``P[:n, :n]`` by cyclic Jacobi rotations on the scratch ``a`` (n², nothing
+    allocated): sweeps until the off-diagonal part is below 1e-16 of the Frobenius norm (a few sweeps
+    for the NNAS's positive definite P), then the largest diagonal entry."""
+    frob = 0.0
+    for i in range(n):
+        for j in range(n):
+            v = P[i, j]
+            a[i * n + j] = v
+            frob += v * v
+    tol = 1e-32 * frob
+    for _sweep in range(60):
+        off = 0.0
+        for i in range(n):
+            for j in range(i + 1, n):
+                off += a[i * n + j] * a[i * n + j]
+        if not (off > tol):  # converged (or NaN: the diagonal carries it)
+            break
+        for i in range(n):
+            for j in range(i + 1, n):
+                aij = a[i * n + j]
+                if aij == 0.0:
+                    continue
+                theta = (a[j * n + j] - a[i * n + i]) / (2.0 * aij)
+                t = 1.0 / (abs(theta) + math.sqrt(theta * theta + 1.0))
+                if theta < 0.0:
+                    t = -t
+                c = 1.0 / math.sqrt(t * t + 1.0)
+                sn = t * c
+                for k in range(n):  # columns i, j
+                    aki = a[k * n + i]
+                    akj = a[k * n + j]
+                    a[k * n + i] = c * aki - sn * akj
+                    a[k * n + j] = sn * aki + c * akj
+                for k in range(n):  # rows i, j
+                    aik = a[i * n + k]
+                    ajk = a[j * n + k]
+                    a[i * n + k] = c * aik - sn * ajk
+                    a[j * n + k] = sn * aik + c * ajk
+    best = a[0]
+    for i in range(1, n):
+        if a[i * n + i] > best or math.isnan(a[i * n + i]):
+            best = a[i * n + i]
+    return best
+
+
+@kernel(_nrt=False)
+def _lam_max(P, p, scratch):
+    """λmax of the symmetric ``P[:p, :p]``: closed form for p = 3, Jacobi rotations on ``scratch``
+    (p²) otherwise (both allocation-free, so the NNAS kernels run without reference counting)."""
     if p == 3:
         return lam_max_sym3(P[0, 0], P[0, 1], P[0, 2], P[1, 1], P[1, 2], P[2, 2])
-    a = np.empty((p, p))
-    for i in range(p):
-        for j in range(p):
-            a[i, j] = P[i, j]
-    return np.linalg.eigvalsh(a)[p - 1]
+    return _lam_max_jacobi(P, p, scratch)
 
 
-@kernel
+@kernel(_nrt=False)
 def nnas_channel_update(par, st, i, r, diag):
     r"""One sample ``r(k)`` (finite) on channel ``i``; returns False (state untouched) when the result is
     not finite, else True with the state advanced (``st.M[i]`` = M(k+1), ``st.e_hist[i, 0]`` = e(k)).
@@ -469,7 +513,7 @@ def nnas_channel_update(par, st, i, r, diag):
             hh += wk[a] * wk[a]
         bound = math.inf
         if hh != 0.0:
-            lam = _lam_max(P, p)
+            lam = _lam_max(P, p, wk[3 * p + p * p:3 * p + 2 * p * p])
             if lam > 0.0:
                 bound = 2.0 + 2.0 * Rb / (hh * lam)                  # (3.14)
         st.eta_bound[i] = bound
@@ -495,7 +539,7 @@ def nnas_channel_update(par, st, i, r, diag):
     return True
 
 
-@kernel
+@kernel(_nrt=False)
 def nnas_bank_update(par, st, r, est_out):
     """One sample per channel, estimates only (no margin/η bound: both become NaN): ``est_out[i]`` =
     M(k+1) (:func:`nnas_channel_update`), or on a non-finite residual or result the held ``M(k)`` with
@@ -519,7 +563,7 @@ def nnas_bank_update(par, st, r, est_out):
     return 0
 
 
-@kernel
+@kernel(_nrt=False)
 def nnas_bank_step(par, st, r, est_out, inn_out, valid_out):
     """:func:`nnas_bank_update` with the diagnostics: ``inn_out`` = e(k) (NaN on a held channel),
     ``valid_out`` 1.0/0.0, and ``st.margin``/``st.eta_bound`` of this sample (a held channel keeps its

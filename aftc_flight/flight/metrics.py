@@ -3,11 +3,29 @@
 * tracking RMSE, seed eq. (4.31): :math:`\\sqrt{\\frac1N\\sum (x_c - x)^2}` of β, α, μ in degrees,
   over the whole run, against the command the controller received;
 * per FDI channel: estimate RMSE (6.37 form, over the samples where a fault is present, in degrees),
-  detection delay (first alarm after the true fault first exceeds the threshold), false alarms (alarm
-  episodes that start while the true fault has stayed below half the threshold for the preceding
-  ``FA_LOOKBACK_S`` = 2 s: a fault proportional to the deflection, a loss of effectiveness, passes
-  through zero with the surface while it is present), isolation (the set of alarmed channels equals
-  the set of truly faulted channels).
+  detection (below), false alarms (alarm episodes that start while the true fault has stayed below
+  half the threshold for the preceding ``FA_LOOKBACK_S`` = 2 s: a fault proportional to the
+  deflection, a loss of effectiveness, passes through zero with the surface while it is present;
+  the alarm that is a fault's detection is never also a false alarm), isolation (the set of alarmed
+  channels equals the set of truly faulted channels).
+
+Detection of the fault on a channel (``metrics["detection"][channel]``), from ``fault_true_<c>_deg``,
+the deflection error the injected faults cause on the channel, which the runners publish as exactly 0
+while no fault acts on the channel's surfaces (:meth:`aftc_flight.flight.faults.FaultInjector.true_deflection_error`):
+
+* an *episode* of the channel's fault runs from a sample where that error is not 0 to the last such
+  sample before it has been 0 for more than ``FA_LOOKBACK_S``; the record describes the first episode
+  in which ``|error|`` reaches the channel's detection threshold (a channel whose fault never reaches
+  it gets no record and is not counted as faulted);
+* ``onset_s``: the episode's first sample (the fault's onset); ``threshold_crossing_s``: its first
+  sample with ``|error| >= threshold``;
+* ``detection_s``: the first sample from the onset up to ``FA_LOOKBACK_S`` after the episode's end at
+  which the channel's alarm is on (``already_alarmed``: it was already on at the onset, raised before
+  it; then ``detection_s`` is the onset); None when there is none (a missed detection);
+* ``detection_delay_from_onset_s`` = ``detection_s - onset_s`` (>= 0; what the README calls the
+  detection delay, also under its old name ``delay_s``) and ``detection_delay_from_threshold_s`` =
+  ``detection_s - threshold_crossing_s``, negative when the alarm came before the true fault reached
+  the threshold (an early alarm of a slowly growing fault).
 """
 
 from __future__ import annotations
@@ -32,6 +50,52 @@ def tracking_rmse(cmd: np.ndarray, actual: np.ndarray) -> float:
     return float(core_rmse(c, a))
 
 
+def _episodes(present: np.ndarray, gap: int) -> list[tuple[int, int]]:
+    """``[(first, last)]`` sample indices of the runs of ``present``, runs closer than ``gap`` samples
+    of absence merged."""
+    idx = np.flatnonzero(present)
+    if idx.size == 0:
+        return []
+    breaks = np.flatnonzero(np.diff(idx) > gap + 1)
+    starts = np.concatenate([[idx[0]], idx[breaks + 1]])
+    ends = np.concatenate([idx[breaks], [idx[-1]]])
+    return list(zip(starts.tolist(), ends.tolist()))
+
+
+def channel_detection(t: np.ndarray, fault_true: np.ndarray, alarm: np.ndarray, threshold: float,
+                      dt_s: float) -> dict | None:
+    """The detection record of one channel's fault (module docstring), or None when its fault never
+    reaches ``threshold`` (same unit as ``fault_true``)."""
+    found = _detection(np.asarray(t, dtype=float), np.asarray(fault_true, dtype=float),
+                       np.asarray(alarm) > 0.5, float(threshold), dt_s)
+    return None if found is None else found[0]
+
+
+def _detection(t: np.ndarray, f: np.ndarray, a: np.ndarray, threshold: float,
+               dt_s: float) -> tuple[dict, int | None] | None:
+    """``(record, index of the alarm rise that detected the fault or None)``, or None (no record)."""
+    look = max(0, int(round(FA_LOOKBACK_S / dt_s)))
+    for first, last in _episodes(f != 0.0, look):
+        over = np.flatnonzero(np.abs(f[first:last + 1]) >= threshold)
+        if over.size == 0:
+            continue
+        onset_s, cross_s = float(t[first]), float(t[first + over[0]])
+        on = np.flatnonzero(a[first:min(a.size, last + look + 1)])
+        already = bool(a[first]) and first > 0 and bool(a[first - 1])
+        rise = None
+        if on.size:
+            k = first + int(on[0])
+            rise = None if already else k
+            det_s = float(t[k])
+            from_onset, from_threshold = det_s - onset_s, det_s - cross_s
+        else:
+            det_s = from_onset = from_threshold = None
+        return ({"onset_s": onset_s, "threshold_crossing_s": cross_s, "detection_s": det_s,
+                 "detection_delay_from_onset_s": from_onset, "detection_delay_from_threshold_s": from_threshold,
+                 "delay_s": from_onset, "already_alarmed": already}, rise)
+    return None
+
+
 def flight_metrics(t: np.ndarray, sig: Mapping[str, np.ndarray], channels: tuple[str, ...],
                    thresholds_deg: Mapping[str, float], dt_s: float) -> dict:
     out: dict = {"tracking_rmse": {}}
@@ -43,6 +107,7 @@ def flight_metrics(t: np.ndarray, sig: Mapping[str, np.ndarray], channels: tuple
     det, fa, est = {}, {}, {}
     faulted, alarmed = set(), set()
     n_fa_total = 0
+    look = max(0, int(round(FA_LOOKBACK_S / dt_s)))
     for c in channels:
         f = sig[f"fault_true_{c}_deg"]
         m = sig[f"fault_est_{c}_deg"]
@@ -50,26 +115,18 @@ def flight_metrics(t: np.ndarray, sig: Mapping[str, np.ndarray], channels: tuple
         th = thresholds_deg[c]
         present = np.abs(f) > 0.5 * th
         est[c] = tracking_rmse(f[present], m[present]) if present.any() else None
-        above = np.flatnonzero(np.abs(f) >= th)
         rises = np.flatnonzero(a[1:] & ~a[:-1]) + 1
         if a.size and a[0]:
             rises = np.concatenate([[0], rises])
-        if above.size:
+        found = _detection(t, np.asarray(f, dtype=float), a, th, dt_s)
+        detected_at = None
+        if found is not None:
             faulted.add(c)
-            t_on = t[above[0]]
-            later = rises[t[rises] >= t_on - 1e-9] if rises.size else rises
-            # an alarm already on at onset counts as detected at onset
-            if a[above[0]]:
-                det[c] = {"onset_s": float(t_on), "detection_s": float(t_on), "delay_s": 0.0}
-            elif later.size:
-                det[c] = {"onset_s": float(t_on), "detection_s": float(t[later[0]]),
-                          "delay_s": float(t[later[0]] - t_on)}
-            else:
-                det[c] = {"onset_s": float(t_on), "detection_s": None, "delay_s": None}
+            det[c], detected_at = found
         if a.any():
             alarmed.add(c)
-        look = max(0, int(round(FA_LOOKBACK_S / dt_s)))
-        n_fa = int(sum(1 for i in rises if np.all(np.abs(f[max(0, i - look):i + 1]) < 0.5 * th)))
+        n_fa = int(sum(1 for i in rises if i != detected_at
+                       and np.all(np.abs(f[max(0, i - look):i + 1]) < 0.5 * th)))
         n_fa_total += n_fa
         fa[c] = n_fa
     out["detection"] = det

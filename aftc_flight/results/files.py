@@ -118,7 +118,9 @@ def detection_records(metrics: Mapping[str, Any]) -> list[dict[str, Any]]:
 
     Accepts ``detections`` as a list of records (contract form) or ``detection`` as ``{channel: record}``;
     adds the channel's estimate RMSE (``estimate_rmse_<unit>`` or ``detection_rmse`` mappings), the delay
-    (``detection_delay_s: {channel: [delays]}``, first one) when a record has none, the
+    from the fault's onset (``detection_delay_from_onset_s``, or its older name ``detection_delay_s``:
+    ``{channel: [delays]}``, first one) as ``detection_delay_from_onset_s`` and ``delay_s`` when a
+    record has none, the
     isolation verdict (``isolation.correct`` or ``isolation_correct``) and a record with
     ``detected: false`` for each of ``missed_detections`` (channel names, ``{"channel", "onset_s"}``
     mappings or ``(channel, onset_s)`` pairs; an entry without a channel name is ignored).
@@ -126,7 +128,9 @@ def detection_records(metrics: Mapping[str, Any]) -> list[dict[str, Any]]:
     Returns
     -------
     list of dict
-        ``channel, detected, onset_s, detection_s, delay_s, estimate_rmse[_unit], isolation_correct``
+        ``channel, detected, onset_s, detection_s, detection_delay_from_onset_s, delay_s (the same
+        number), estimate_rmse[_unit], isolation_correct``, and the YF-22's ``threshold_crossing_s``,
+        ``detection_delay_from_threshold_s``, ``already_alarmed`` (:mod:`aftc_flight.flight.metrics`)
         (keys present when the runner gave them).
     """
     raw = metrics.get("detections")
@@ -156,12 +160,13 @@ def detection_records(metrics: Mapping[str, Any]) -> list[dict[str, Any]]:
                 unit = unit or next((k[len(ch):] for k in per if k.startswith(f"{ch}_")), "")
             if value is not None:
                 r.setdefault(f"estimate_rmse{unit}", value)
-        delays = metrics.get("detection_delay_s")
-        if isinstance(delays, Mapping) and "delay_s" not in r and r.get("detected"):
+        delays = metrics.get("detection_delay_from_onset_s", metrics.get("detection_delay_s"))
+        if isinstance(delays, Mapping) and "detection_delay_from_onset_s" not in r and r.get("detected"):
             d = delays.get(ch)
             d = d[0] if isinstance(d, list) and d else d
             if isinstance(d, (int, float)):
-                r["delay_s"] = d
+                r["detection_delay_from_onset_s"] = d
+                r.setdefault("delay_s", d)
         if correct is not None:
             r.setdefault("isolation_correct", bool(correct))
     return records

@@ -33,8 +33,11 @@ def _detection_rows(entries: Mapping[str, Mapping[str, Any]]) -> list[tuple[str,
             if not isinstance(det, Mapping):
                 continue
             ch = det.get("channel", "?")
-            for key, label in (("delay_s", "detection delay [s]"), ("estimate_rmse", "estimate RMSE"),
-                               ("isolation_correct", "isolated correctly")):
+            keys = [("detection_delay_from_onset_s", "detection delay from onset [s]"),
+                    ("detection_delay_from_threshold_s", "detection delay from threshold [s]")]
+            if "detection_delay_from_onset_s" not in det:  # a results.json written before the two delays
+                keys.append(("delay_s", "detection delay [s]"))
+            for key, label in keys + [("estimate_rmse", "estimate RMSE"), ("isolation_correct", "isolated correctly")]:
                 matches = [k for k in det if k == key or k.startswith(key + "_")]
                 for k in matches:
                     unit = k[len(key):].lstrip("_")

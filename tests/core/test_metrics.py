@@ -111,3 +111,14 @@ def test_bad_fault_interval():
 def test_no_fault_free_time_gives_none_rate():
     fa = false_alarms([], {"x": [(0.0, 100.0)]}, ["x"], duration_s=50.0)
     assert fa["count"] == 0 and fa["per_hour"] is None
+
+
+def test_summary_names_the_delay_from_the_onset():
+    faults = {"x": [(10.0, 15.0)], "y": [(2.0, 3.0)]}
+    recs = [DetectionRecord(0, "x", 10.0, 10.25, None)]
+    s = detection_summary(recs, faults, ["x", "y"], 20.0)
+    assert s["detection_delay_from_onset_s"] == {"x": [pytest.approx(0.25)], "y": [None]}
+    assert s["detection_delay_s"] == s["detection_delay_from_onset_s"]  # the older name, same numbers
+    (fx, fy) = s["fault_detections"]
+    assert fx["detection_delay_from_onset_s"] == fx["delay_s"] == pytest.approx(0.25)
+    assert fy["detection_delay_from_onset_s"] is None and not fy["detected"]

@@ -29,7 +29,7 @@ def test_active_ftc_reproduces_the_seed_ordering(case):
     assert ndi.metrics["tracking_rmse"][axis] >= 10 * rm[axis]
     assert ftc.metrics["false_alarms"]["count"] == 0
     assert ftc.metrics["isolation"]["correct"]
-    assert ftc.metrics["detection"][case]["delay_s"] <= 0.5
+    assert ftc.metrics["detection"][case]["detection_delay_from_threshold_s"] <= 0.5
 
 
 @pytest.mark.jsbsim
@@ -48,7 +48,7 @@ def test_realistic_rudder_cases_detect_and_reallocate():
     ftc, ndi = runner.run(sc, "active-ftc"), runner.run(sc, "ndi")
     assert ftc.status == "ok"
     assert [e.text.split(" ")[0] for e in ftc.events if e.kind == "failure_declared"] == ["rudder_left"]
-    assert ftc.metrics["detection"]["rudder"]["delay_s"] <= 0.5
+    assert ftc.metrics["detection"]["rudder"]["detection_delay_from_threshold_s"] <= 0.5
     assert ftc.metrics["tracking_rmse"]["beta_deg"] < 0.8 * ndi.metrics["tracking_rmse"]["beta_deg"]
     # 60 % rudder loss of effectiveness: detected through the gain form, no surface declared failed
     sc = load_scenario(ROOT / "scenarios" / "realistic" / "rudder_loe.yaml")

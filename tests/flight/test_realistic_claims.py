@@ -59,7 +59,7 @@ def test_active_ftc_halves_ndi_on_the_aileron_bias_step():
     assert ftc.status == "ok"
     a, n = ftc.metrics["tracking_rmse"]["mu_deg"], ndi.metrics["tracking_rmse"]["mu_deg"]
     assert a <= 0.25 * n, (a, n)  # measured 20 s: about 0.1x; the claim is "at least halves" with margin
-    assert ftc.metrics["detection"]["aileron"]["delay_s"] <= 0.5
+    assert ftc.metrics["detection"]["aileron"]["detection_delay_from_threshold_s"] <= 0.5
     assert ftc.metrics["false_alarms"]["count"] == 0
 
 
@@ -72,7 +72,7 @@ def test_hardover_fault_attributable_deviation_is_at_most_half_of_ndi():
     # the plain ratio is bounded below by the floor: a perfect cancellation could not halve it
     assert a_floor > 0.5 * n_plain, (a_floor, n_plain)
     assert a_plain >= a_floor - 0.05  # the fault adds to the floor, it cannot remove turbulence
-    assert ftc.metrics["detection"]["rudder"]["delay_s"] <= 0.5
+    assert ftc.metrics["detection"]["rudder"]["detection_delay_from_threshold_s"] <= 0.5
     assert any(e.kind == "failure_declared" and e.text.startswith("rudder_left") for e in ftc.events)
 
 
@@ -87,7 +87,7 @@ def test_hardover_to_the_stop_is_reallocated_and_more_than_halves_ndi():
     a, n = ftc.metrics["tracking_rmse"]["beta_deg"], ndi.metrics["tracking_rmse"]["beta_deg"]
     assert a <= 0.25 * n, (a, n)
     assert a < 1.5, a
-    assert ftc.metrics["detection"]["rudder"]["delay_s"] <= 0.5
+    assert ftc.metrics["detection"]["rudder"]["detection_delay_from_threshold_s"] <= 0.5
     assert any(e.kind == "failure_declared" and e.text.startswith("rudder_left") for e in ftc.events)
     t = np.asarray(ftc.time_s)
     late = t > 14.0
