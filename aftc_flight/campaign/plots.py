@@ -8,7 +8,8 @@
   numeric parameter with more than :data:`MAX_LEVELS` distinct values is cut into equal-width bins;
   each cell prints its value and how many flights it holds.
 - ``boxplots.png``: per group, one box per controller of the faulted-axis RMSE over the ok runs (log
-  scale), with how many runs lost control written under each box.
+  scale), with how many runs lost control written under each box; ``boxplots_<group>.png`` the same
+  for a family, per level (or bin) of its first envelope parameter.
 """
 
 from __future__ import annotations
@@ -75,6 +76,38 @@ def _short(key: str) -> str:
     return key if len(key) <= 40 else "…" + key[-39:]
 
 
+#: unit suffixes of scenario keys and signal names, and how an axis label writes them
+UNITS = (("_mps", "m/s"), ("_kts", "kt"), ("_dps", "deg/s"), ("_deg", "deg"), ("_rad", "rad"), ("_pu", "pu"),
+         ("_atm", "atm"), ("_m", "m"), ("_ft", "ft"), ("_s", "s"), ("_a", "A"), ("_hz", "Hz"))
+
+
+def unit_of(name: str) -> str | None:
+    """The unit a key path or signal name states by its suffix (``initial.airspeed_mps`` -> ``m/s``)."""
+    low = name.lower()
+    for suffix, unit in UNITS:
+        if low.endswith(suffix):
+            return unit
+    return None
+
+
+def axis_label(key: str) -> str:
+    """``initial.airspeed_mps [m/s]``; a key without a unit suffix as it is."""
+    unit = unit_of(key)
+    return _short(key) + (f" [{unit}]" if unit else "")
+
+
+def _common_prefix(names: Sequence[str]) -> str:
+    """The prefix up to a ``-`` or ``_`` that all of (two or more) ``names`` share, or ''."""
+    if len(names) < 2:
+        return ""
+    pre = names[0]
+    for n in names[1:]:
+        while not n.startswith(pre):
+            pre = pre[:-1]
+    cut = max(pre.rfind("-"), pre.rfind("_"))
+    return pre[:cut + 1] if cut > 0 and all(len(n) > cut + 1 for n in names) else ""
+
+
 def envelope_figure(runs: Sequence[Mapping[str, Any]], params: Sequence[str], title: str) -> Any:
     """The envelope figure of one group's runs over ``params`` (one or two key paths)."""
     import matplotlib
@@ -96,7 +129,9 @@ def envelope_figure(runs: Sequence[Mapping[str, Any]], params: Sequence[str], ti
     fig_w = max(6.0, 1.8 + ncols * (nx * cell_w + 2.2))
     fig_h = max(3.0, 1.0 + len(ctrls) * (ny * 0.5 + 1.3))
     fig, axes = plt.subplots(len(ctrls), ncols, figsize=(fig_w, fig_h), squeeze=False, constrained_layout=True)
-    fig.suptitle(title, fontsize=11)
+    fig.suptitle(title + ("\nratio: geometric mean per cell over the flights where both ended ok (n; grey: none); "
+                          "loss of control: lost / runs ended" if has_ratio else
+                          "\nloss of control: lost / runs ended per cell"), fontsize=10)
     norm = LogNorm(vmin=0.1, vmax=10.0)
     for i, c in enumerate(ctrls):
         mine = [r for r in runs if r.get("controller") == c]
@@ -125,16 +160,23 @@ def envelope_figure(runs: Sequence[Mapping[str, Any]], params: Sequence[str], ti
             else:
                 gm = np.array([[math.exp(float(np.mean(v))) if v else np.nan for v in row] for row in logs])
                 im = ax_ratio.imshow(np.clip(gm, 0.1, 10.0), origin="lower", aspect="auto", cmap="RdBu_r", norm=norm)
+                ax_ratio.set_facecolor("0.88")  # grey: no flight of that cell where both ended ok
                 for iy in range(ny):
                     for ix in range(nx):
                         n = len(logs[iy][ix])
+                        if not n and loc_n[iy, ix]:
+                            ax_ratio.text(ix, iy, "no ok\npair", ha="center", va="center", fontsize=6, color="0.35")
                         if n:
                             v = gm[iy, ix]
                             dark = v < 0.25 or v > 4.0
                             ax_ratio.text(ix, iy, f"{v:.2g}\nn={n}", ha="center", va="center", fontsize=7,
                                           color="white" if dark else "black")
-                ax_ratio.set_title(f"{c}: faulted-axis RMSE / {BASELINE} (geo. mean)", fontsize=9)
-                fig.colorbar(im, ax=ax_ratio, shrink=0.9, label=f"{c} / {BASELINE}")
+                ax_ratio.set_title(f"{c} / {BASELINE}: faulted-axis RMSE ratio", fontsize=9)
+                cb = fig.colorbar(im, ax=ax_ratio, shrink=0.9)
+                cb.set_label(f"RMSE ratio {c} / {BASELINE} (< 1: better)", fontsize=8)
+                cb.set_ticks([0.1, 0.2, 0.5, 1.0, 2.0, 5.0, 10.0])
+                cb.set_ticklabels(["≤ 0.1", "0.2", "0.5", "1", "2", "5", "≥ 10"])
+                cb.ax.tick_params(labelsize=7)
         with np.errstate(invalid="ignore", divide="ignore"):
             rate = np.where(loc_n > 0, loc_k / np.maximum(loc_n, 1), np.nan)
         im2 = ax_loc.imshow(rate, origin="lower", aspect="auto", cmap="Reds", vmin=0.0, vmax=1.0)
@@ -144,36 +186,61 @@ def envelope_figure(runs: Sequence[Mapping[str, Any]], params: Sequence[str], ti
                     ax_loc.text(ix, iy, f"{int(loc_k[iy, ix])}/{int(loc_n[iy, ix])}", ha="center", va="center",
                                 fontsize=7, color="white" if rate[iy, ix] > 0.6 else "black")
         ax_loc.set_title(f"{c}: loss-of-control rate", fontsize=9)
-        fig.colorbar(im2, ax=ax_loc, shrink=0.9, label="lost control / runs")
+        cb2 = fig.colorbar(im2, ax=ax_loc, shrink=0.9)
+        cb2.set_label("lost control / runs ended", fontsize=8)
+        cb2.ax.tick_params(labelsize=7)
         for ax in ([ax_ratio] if ax_ratio is not None and c != BASELINE else []) + [ax_loc]:
+            slant = nx * max(map(len, xs_labels)) > 48
             ax.set_xticks(range(nx))
-            ax.set_xticklabels(xs_labels, rotation=45 if nx > 4 or max(map(len, xs_labels)) > 6 else 0,
-                               ha="right" if nx > 4 else "center", fontsize=7)
+            ax.set_xticklabels(xs_labels, rotation=35 if slant else 0, ha="right" if slant else "center",
+                               rotation_mode="anchor", fontsize=8)
             ax.set_yticks(range(ny))
-            ax.set_yticklabels(ys_labels, fontsize=7)
-            ax.set_xlabel(_short(px), fontsize=8)
-            ax.set_ylabel(_short(py) if py else "", fontsize=8)
+            ax.set_yticklabels(ys_labels, fontsize=8)
+            ax.set_xlabel(axis_label(px), fontsize=9)
+            ax.set_ylabel(axis_label(py) if py else "", fontsize=9)
     return fig
 
 
-def boxplot_figure(runs: Sequence[Mapping[str, Any]], title: str) -> Any:
-    """Per group, one box per controller of the faulted-axis RMSE of the ok runs (log scale)."""
+def _log_ticks(axis: Any) -> None:
+    """Ticks at 1, 2 and 5 of each decade of a log axis, written as plain numbers (0.5, 2, 10)."""
+    from matplotlib.ticker import FuncFormatter, LogLocator, NullFormatter
+
+    axis.set_major_locator(LogLocator(base=10, subs=(1.0, 2.0, 5.0)))
+    axis.set_major_formatter(FuncFormatter(lambda v, _pos: f"{v:g}"))
+    axis.set_minor_formatter(NullFormatter())
+
+
+def boxplot_figure(runs: Sequence[Mapping[str, Any]], title: str, by: Any = None, xlabel: str | None = None) -> Any:
+    """Per group (or per value of ``by(run)``, in the order first met), one box per controller of the
+    faulted-axis RMSE of the ok runs (log scale), with "lost control / runs ended" under each box."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    groups = list(dict.fromkeys(_group(r) for r in runs))
+    key = by or _group
+    runs = [r for r in runs if key(r) is not None]
+    groups = list(dict.fromkeys(key(r) for r in runs))
     ctrls = controller_order(list(dict.fromkeys(r["controller"] for r in runs)))
     colours = plt.get_cmap("tab10")
     width = 0.8 / max(len(ctrls), 1)
-    fig, ax = plt.subplots(figsize=(max(7.0, 1.0 + len(groups) * (0.5 + 0.45 * len(ctrls))), 5.2),
-                           constrained_layout=True)
+    n_max = max((sum(1 for r in runs if key(r) == g and r.get("controller") == c) for g in groups for c in ctrls),
+                default=1)
+    names = [str(g) for g in groups]
+    prefix = _common_prefix(names)
+    labels = [n[len(prefix):] for n in names]
+    longest = max((len(x) for x in labels), default=1)
+    slanted = len(groups) > 3 and longest > 8
+    fig_w = min(30.0, max(7.5, 2.5 + len(groups) * (0.3 + 0.42 * len(ctrls))))
+    fig_h = 4.8 + (min(longest, 40) * 0.055 if slanted else 0.3)
+    fig, ax = plt.subplots(figsize=(fig_w, fig_h), constrained_layout=True)
+    # "lost/runs" under each box: across when it fits in a box's width, else upright
+    upright = (fig_w - 2.5) / max(len(groups), 1) * width * 72 < 4.2 * (2 * len(str(n_max)) + 1)
     axis_names: set[str] = set()
     for j, c in enumerate(ctrls):
         data, pos, notes = [], [], []
         for g_i, g in enumerate(groups):
-            rs = [r for r in runs if _group(r) == g and r.get("controller") == c]
+            rs = [r for r in runs if key(r) == g and r.get("controller") == c]
             ok = [float(r["faulted_axis_rmse"]) for r in rs if r.get("status") == "ok"
                   and _is_number(r.get("faulted_axis_rmse")) and r["faulted_axis_rmse"] > 0]
             axis_names.update(str(r["faulted_axis"]) for r in rs if r.get("faulted_axis"))
@@ -187,24 +254,36 @@ def boxplot_figure(runs: Sequence[Mapping[str, Any]], title: str) -> Any:
                 notes.append((x, f"{lost}/{len(ended)}", lost > 0))
         if data:
             bp = ax.boxplot(data, positions=pos, widths=width * 0.85, patch_artist=True, manage_ticks=False,
-                            flierprops={"markersize": 3})
+                            flierprops={"markersize": 3, "markeredgecolor": colours(j % 10)},
+                            medianprops={"color": "black", "linewidth": 1.2})
             for patch in bp["boxes"]:
                 patch.set_facecolor(colours(j % 10))
                 patch.set_alpha(0.6)
         for x, text, bad in notes:
-            ax.annotate(text, (x, 0.0), xycoords=("data", "axes fraction"), xytext=(0, -2), textcoords="offset points",
-                        ha="center", va="top", fontsize=6, color="tab:red" if bad else "0.35", rotation=90)
+            ax.annotate(text, (x, 0.0), xycoords=("data", "axes fraction"), xytext=(0, -3), textcoords="offset points",
+                        ha="center", va="top", fontsize=7, color="tab:red" if bad else "0.3",
+                        rotation=90 if upright else 0)
         ax.plot([], [], color=colours(j % 10), lw=6, alpha=0.6, label=c)
     ax.set_yscale("log")
+    _log_ticks(ax.yaxis)
     ax.set_xticks(range(len(groups)))
-    ax.set_xticklabels([str(g) for g in groups], rotation=30 if len(groups) > 3 else 0, ha="right" if len(groups) > 3 else "center",
-                       fontsize=8)
-    ax.tick_params(axis="x", pad=22)
+    ax.set_xticklabels(labels, rotation=30 if slanted else 0, ha="right" if slanted else "center",
+                       rotation_mode="anchor", fontsize=8)
+    ax.tick_params(axis="x", pad=6 + (4.2 * (2 * len(str(n_max)) + 1) if upright else 10))
     ax.set_xlim(-0.6, len(groups) - 0.4)
-    ax.set_ylabel("faulted-axis RMSE over the ok runs" + (f" ({', '.join(sorted(axis_names))})" if axis_names else ""))
+    units = {unit_of(n) for n in axis_names}
+    unit = f" [{units.pop()}]" if len(units) == 1 and None not in units else ""
+    ax.set_ylabel(f"faulted-axis RMSE{unit}, ok runs (log scale)", fontsize=9)
+    if xlabel is not None:
+        ax.set_xlabel(xlabel, fontsize=9)
+    elif prefix:
+        ax.set_xlabel(f"scenario ({prefix}…)", fontsize=9)
     ax.grid(axis="y", which="both", alpha=0.3)
-    ax.legend(loc="upper left", bbox_to_anchor=(1.0, 1.0), fontsize=8, title="controller (under a box: lost control / runs)",
-              title_fontsize=7)
+    ax.legend(loc="upper left", bbox_to_anchor=(1.005, 1.0), fontsize=8, title="controller", title_fontsize=8,
+              frameon=False)
+    ax.text(1.005, 0.0, "under each box:\nlost control / runs\n(red: some lost)" +
+            (f"\n\nfaulted axes:\n" + "\n".join(sorted(axis_names)) if axis_names else ""),
+            transform=ax.transAxes, fontsize=7, va="bottom", ha="left", color="0.3")
     ax.set_title(title, fontsize=11)
     return fig
 
@@ -232,6 +311,20 @@ def write_campaign_plots(out_dir: str | Path, runs: Sequence[Mapping[str, Any]],
     asked = [list(e) for e in envelopes or [] if e]
     for g in dict.fromkeys(_group(r) for r in runs):
         rs = [r for r in runs if _group(r) == g]
+        first = envelope_params(rs, asked[0] if asked else None)[:1]
+        if first and any(first[0] in (r.get("params") or {}) for r in rs):
+            labels, level = _levels([(r.get("params") or {}).get(first[0]) for r in rs])
+
+            def by(r: Mapping[str, Any], _k: str = first[0]) -> Any:
+                i = level((r.get("params") or {}).get(_k))
+                return None if i is None else labels[i]
+
+            ordered = sorted(rs, key=lambda r: labels.index(by(r)) if by(r) is not None else -1)
+            fig = boxplot_figure(ordered, f"{g}: faulted-axis RMSE per {first[0]} and controller", by=by,
+                                 xlabel=axis_label(first[0]))
+            written.append(out / f"boxplots_{_safe(str(g))}.png")
+            fig.savefig(written[-1], dpi=110)
+            plt.close(fig)
         for chosen in asked or [None]:
             params = envelope_params(rs, chosen)
             if not params or not all(any(p in (r.get("params") or {}) for r in rs) for p in params):

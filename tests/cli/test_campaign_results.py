@@ -94,7 +94,7 @@ vary:
     assert len(doc["runs"]) == 6 * 2 * 2 and {r["group"] for r in doc["runs"]} == {"fam"}
     assert doc["runs"][0]["params"] == {"faults[0].shape.amplitude_pu": 0.5, "duration_s": 4.0}
     assert [a["scenario"] for a in doc["aggregates"]] == ["fam", "fam"]
-    assert {p.name for p in out.glob("*.png")} == {"boxplots.png", "envelope_fam.png"}
+    assert {p.name for p in out.glob("*.png")} == {"boxplots.png", "boxplots_fam.png", "envelope_fam.png"}
     rows = read_parquet(out / cp.PARQUET_FILE)
     assert rows[0]["param.faults[0].shape.amplitude_pu"] == 0.5
     capsys.readouterr()
@@ -120,3 +120,23 @@ def test_piped_progress_lines_full_tables_and_quiet(make_scenario, tmp_path):
                            capture_output=True, text=True, timeout=120)
     assert quiet.returncode == 0 and quiet.stderr == ""
     assert quiet.stdout.count("\n") == 1 and str(out / cp.CAMPAIGN_FILE) in quiet.stdout
+
+
+def test_plot_axes_name_their_units_and_colour_bars_are_labelled():
+    from aftc_flight.campaign.plots import axis_label, boxplot_figure, envelope_figure, unit_of
+
+    assert axis_label("initial.airspeed_mps") == "initial.airspeed_mps [m/s]"
+    assert axis_label("faults[0].shape.amplitude_deg") == "faults[0].shape.amplitude_deg [deg]"
+    assert axis_label("environment.turbulence") == "environment.turbulence"
+    assert unit_of("x3_pu") == "pu" and unit_of("mu_deg") == "deg" and unit_of("initial.altitude_m") == "m"
+    runs = [{"scenario": f"f-{k}", "group": "f", "seed": 0, "controller": c, "status": "ok",
+             "faulted_axis": "beta_deg", "faulted_axis_rmse": 1.0 + k + (c == "ndi"),
+             "params": {"faults[0].shape.amplitude_deg": 5 * (k % 3), "initial.airspeed_mps": 30 + 10 * (k // 3)}}
+            for k in range(6) for c in ("ndi", "indi")]
+    fig = envelope_figure(runs, ["faults[0].shape.amplitude_deg", "initial.airspeed_mps"], "f")
+    heat = [ax for ax in fig.axes if ax.get_xlabel()]
+    assert heat and all(ax.get_xlabel().endswith("[deg]") and ax.get_ylabel().endswith("[m/s]") for ax in heat)
+    bars = [ax for ax in fig.axes if not ax.get_xlabel() and ax.get_ylabel()]  # colour bars
+    assert {ax.get_ylabel() for ax in bars} == {"RMSE ratio indi / ndi (< 1: better)", "lost control / runs ended"}
+    box = boxplot_figure(runs, "t").axes[0]
+    assert box.get_ylabel().startswith("faulted-axis RMSE [deg]")
