@@ -22,7 +22,10 @@ STATUS_DIVERGED = "diverged"  # NaN/Inf or a state beyond its envelope; results 
 STATUS_CRASHED = "crashed"  # aircraft reached the ground
 STATUS_INTERRUPTED = "interrupted"  # SIGINT/SIGTERM; results kept up to status_time_s
 STATUS_ERROR = "error"
-STATUSES = (STATUS_OK, STATUS_DIVERGED, STATUS_CRASHED, STATUS_INTERRUPTED, STATUS_ERROR)
+#: flown to the end, but some time beyond the validity of the plant's data (YF-22: the aircraft data's
+#: alpha, beta, airspeed or altitude range, aftc_flight.flight.envelope); status_time_s: when it left
+STATUS_LEFT_ENVELOPE = "left_envelope"
+STATUSES = (STATUS_OK, STATUS_DIVERGED, STATUS_CRASHED, STATUS_INTERRUPTED, STATUS_ERROR, STATUS_LEFT_ENVELOPE)
 
 #: Event kinds.
 EVENT_KINDS = (
@@ -115,7 +118,14 @@ class Sink(Protocol):
 
 @dataclass
 class RunResult:
-    """Everything a run produced. ``signals`` arrays all have the length of ``time_s``."""
+    """Everything a run produced. ``signals`` arrays all have the length of ``time_s``.
+
+    A run that was flown to its end (``status`` ``ok``) but whose ``metrics["envelope"]`` says it left
+    the validity of its plant's data (``left`` true; the YF-22's :mod:`aftc_flight.flight.envelope`)
+    is reported as :data:`STATUS_LEFT_ENVELOPE` from when it left (``status_time_s`` =
+    ``envelope["t_s"]``, the message from ``envelope["text"]``, ``metrics["status"]`` too): set here, so
+    that every loop that builds the result (reference runner, compiled loop) reports it the same way.
+    """
 
     scenario_name: str
     plant: str
@@ -134,6 +144,13 @@ class RunResult:
     #: which implementation flew the run: "python" (the reference) or "compiled" (numba kernels that
     #: reproduce it to rounding); the CLI records it in results.json ``run_info``
     engine: str = "python"
+
+    def __post_init__(self) -> None:
+        env = self.metrics.get("envelope") if isinstance(self.metrics, dict) else None
+        if self.status == STATUS_OK and isinstance(env, Mapping) and env.get("left"):
+            self.status, self.status_time_s = STATUS_LEFT_ENVELOPE, env.get("t_s")
+            self.message = f"left the envelope: {env.get('text', '')}; flown on to the end"
+            self.metrics["status"] = STATUS_LEFT_ENVELOPE
 
 
 class Recorder:

@@ -31,7 +31,7 @@ from __future__ import annotations
 
 import json
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from types import MappingProxyType
 from typing import Mapping
@@ -134,6 +134,11 @@ class AirframeData:
     aero: tuple[AeroTerm, ...]
     gear: tuple[Mapping, ...]
     raw: Mapping
+    #: where the aerodynamic data are valid: ``(min, max)`` of ``alpha_deg``, ``beta_deg``,
+    #: ``airspeed_mps`` (true), ``altitude_m`` (above mean sea level) (the file's ``validity`` section)
+    validity: Mapping[str, tuple[float, float]] = field(default_factory=lambda: MappingProxyType({}))
+    #: the highest Mach number the data are valid at (no compressibility terms)
+    valid_mach_max: float = math.inf
 
     def terms(self, axis: str) -> tuple[AeroTerm, ...]:
         """The aerodynamic terms of one axis, in file order."""
@@ -159,6 +164,41 @@ def _check_tag(entry: Mapping, where: str) -> None:
         raise AirframeDataError(f"{where}: tag must be one of {TAGS}, got {entry.get('tag')!r}")
     if not str(entry.get("source", "")).strip():
         raise AirframeDataError(f"{where}: every number needs a source text")
+
+
+#: signals the ``validity`` section bounds, each ``{"min", "max", "tag", "source"}``
+VALIDITY_SIGNALS: tuple[str, ...] = ("alpha_deg", "beta_deg", "airspeed_mps", "altitude_m")
+
+
+def _validity(raw: Mapping) -> tuple[dict[str, tuple[float, float]], float]:
+    section = raw.get("validity")
+    if not isinstance(section, Mapping):
+        raise AirframeDataError("aircraft data: missing section 'validity' (where the aerodynamic data are valid)")
+    out = {}
+    for key in VALIDITY_SIGNALS:
+        entry = section.get(key)
+        where = f"validity.{key}"
+        if not isinstance(entry, Mapping):
+            raise AirframeDataError(f"{where}: missing entry {{min, max, tag, source}}")
+        _check_tag(entry, where)
+        lo, hi = entry.get("min"), entry.get("max")
+        if not all(isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) for v in (lo, hi)):
+            raise AirframeDataError(f"{where}: min and max must be finite numbers, got {lo!r}, {hi!r}")
+        if not lo < hi:
+            raise AirframeDataError(f"{where}: min {lo:g} must be below max {hi:g}")
+        out[key] = (float(lo), float(hi))
+    mach = section.get("mach")
+    if not isinstance(mach, Mapping):
+        raise AirframeDataError("validity.mach: missing entry {max, tag, source}")
+    _check_tag(mach, "validity.mach")
+    m = mach.get("max")
+    if not (isinstance(m, (int, float)) and not isinstance(m, bool) and math.isfinite(m) and m > 0):
+        raise AirframeDataError(f"validity.mach: max must be a positive number, got {m!r}")
+    unknown = sorted(set(section) - set(VALIDITY_SIGNALS) - {"mach"})
+    if unknown:
+        raise AirframeDataError(f"validity: unknown entries {', '.join(unknown)}; known: "
+                                f"{', '.join(VALIDITY_SIGNALS + ('mach',))}")
+    return out, float(m)
 
 
 def parse_airframe_data(raw: Mapping) -> AirframeData:
@@ -213,6 +253,7 @@ def parse_airframe_data(raw: Mapping) -> AirframeData:
         "rudder_left": _num(act, "rudder_limit_deg", "actuators"),
         "rudder_right": _num(act, "rudder_limit_deg", "actuators"),
     }
+    validity, mach_max = _validity(raw)
     data = AirframeData(
         name=str(raw.get("name", "wvu_yf22")),
         wing_area_m2=_num(geo, "wing_area_m2", "geometry"),
@@ -233,6 +274,8 @@ def parse_airframe_data(raw: Mapping) -> AirframeData:
         aero=tuple(aero),
         gear=tuple(MappingProxyType(dict(g)) for g in gear_raw),
         raw=MappingProxyType(dict(raw)),
+        validity=MappingProxyType(validity),
+        valid_mach_max=mach_max,
     )
     for k in ("wing_area_m2", "span_m", "chord_m", "mass_kg", "max_thrust_n", "spool_tau_s", "actuator_tau_s"):
         if getattr(data, k) <= 0:

@@ -24,6 +24,9 @@ def numbers_table(data: AirframeData) -> str:
     for section in ("reference_condition", "geometry", "mass", "propulsion", "actuators"):
         for name, e in data.raw[section].items():
             rows.append(f"| {section} | {name} | {e['value']:g} | {e['tag']} | {_cell(e['source'])} |")
+    for name, e in data.raw["validity"].items():
+        value = f"{e['min']:g} to {e['max']:g}" if "min" in e else f"below {e['max']:g}"
+        rows.append(f"| validity | {name} | {value} | {e['tag']} | {_cell(e['source'])} |")
     for t in data.aero:
         rows.append(f"| aero {t.axis} ({t.group}, per {t.var}) | {t.name} | {t.value:g} | {t.tag} | {_cell(t.source)} |")
     for g in data.gear:

@@ -611,8 +611,11 @@ def _stop_status(code, tr, t_new, plant) -> tuple[str, str, float]:
         return STATUS_DIVERGED, f"non-finite state from JSBSim ({plant.status_text})", t_new
     if code == K.STOP_CRASHED:
         return STATUS_CRASHED, f"aircraft reached the ground at t = {t_new:.2f} s", t_new
-    return (STATUS_DIVERGED, f"loss of control at t = {t_new:.2f} s "
-            f"(alpha {tr[SK.T_ALPHA] * K.R2D:.0f} deg, beta {tr[SK.T_BETA] * K.R2D:.0f} deg)", t_new)
+    from ..flight.envelope import loss_of_control_message
+
+    return (STATUS_DIVERGED, loss_of_control_message(t_new, float(tr[SK.T_ALPHA]), float(tr[SK.T_BETA]),
+                                                     float(tr[SK.T_P]), float(tr[SK.T_Q]), float(tr[SK.T_R])),
+            t_new)
 
 
 def _deliver_block(sinks, t_grid, rec, k0, k1, pending) -> None:

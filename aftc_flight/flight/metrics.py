@@ -98,9 +98,15 @@ def _detection(t: np.ndarray, f: np.ndarray, a: np.ndarray, threshold: float,
 
 def flight_metrics(t: np.ndarray, sig: Mapping[str, np.ndarray], channels: tuple[str, ...],
                    thresholds_deg: Mapping[str, float], dt_s: float) -> dict:
+    """The run's metrics (module docstring), and ``envelope``: where the flight left the aircraft data's
+    validity (:func:`aftc_flight.flight.envelope.envelope_summary`; when the record has its signals)."""
+    from .envelope import RECORD_NAMES, envelope_limits, envelope_signals, envelope_summary
+
     out: dict = {"tracking_rmse": {}}
     for x in ("beta", "alpha", "mu"):
         out["tracking_rmse"][f"{x}_deg"] = tracking_rmse(sig[f"{x}_cmd_deg"], sig[f"true_{x}_deg"])
+    if all(n in sig for n in RECORD_NAMES) and np.size(t):
+        out["envelope"] = envelope_summary(t, envelope_signals(sig), envelope_limits(), dt_s)
     if not channels or f"alarm_{channels[0]}" not in sig:
         return out
     dur_h = max(t[-1] - t[0], dt_s) / 3600.0 if t.size else 0.0

@@ -28,7 +28,11 @@ only link shapes that would fly silently wrong (a delay shorter than half a step
 delay, a dropout probability outside [0, 1]); ``run`` returns an ``error`` result for them.
 
 Never raises for a diverged run: NaN/Inf, |α| > 45°, |β| > 45°, or a body rate above 500°/s gives
-status ``diverged``; altitude below 5 m gives ``crashed``; results up to then are kept.
+status ``diverged`` (the message names the signal that tripped); altitude below 5 m gives ``crashed``;
+results up to then are kept. A flight that leaves the aircraft data's validity (α, β, airspeed,
+altitude beyond the limits of ``aircraft/wvu_yf22/yf22_data.json`` for 0.5 s within 2 s) is flown on
+and ends ``left_envelope`` (:mod:`aftc_flight.flight.envelope`), judged on the step record by both
+loops alike (the metrics, from which :class:`~aftc_flight.runtime.RunResult` sets the status).
 """
 
 from __future__ import annotations
@@ -45,6 +49,7 @@ from ..controllers import CONTROLLERS
 from ..controllers.defaults import DEFAULT_FDI
 from ..runtime import (STATUS_CRASHED, STATUS_DIVERGED, STATUS_ERROR, STATUS_INTERRUPTED, STATUS_OK,
                        Event, Recorder, RunMeta, RunResult)
+from . import envelope as _envelope
 from .faults import FaultInjector, unsupported_faults
 from .guidance import build_plan
 from .metrics import flight_metrics
@@ -302,11 +307,10 @@ def run(scenario, controller: str, *, seed: int | None = None, sinks: Sequence =
             status, msg, status_t = STATUS_CRASHED, f"aircraft reached the ground at t = {t_s + dt:.2f} s", t_s + dt
             break
         tw = tr.omega_radps.tolist()
-        if (abs(tr.x_out_rad[1]) > 45 * D2R or abs(tr.x_out_rad[0]) > 45 * D2R
-                or max(abs(tw[0]), abs(tw[1]), abs(tw[2])) > 500 * D2R):
-            status, msg, status_t = (STATUS_DIVERGED, f"loss of control at t = {t_s + dt:.2f} s "
-                                     f"(alpha {tr.x_out_rad[1] * R2D:.0f} deg, beta {tr.x_out_rad[0] * R2D:.0f} deg)",
-                                     t_s + dt)
+        if (abs(tr.x_out_rad[1]) > _LOSS_ALPHA_RAD or abs(tr.x_out_rad[0]) > _LOSS_BETA_RAD
+                or max(abs(tw[0]), abs(tw[1]), abs(tw[2])) > _LOSS_RATE_RADPS):
+            status, msg, status_t = (STATUS_DIVERGED, _envelope.loss_of_control_message(
+                t_s + dt, tr.x_out_rad[1], tr.x_out_rad[0], tw[0], tw[1], tw[2]), t_s + dt)
             break
         truth = tr
     events.sort(key=lambda e: e.t_s)
@@ -319,6 +323,12 @@ def run(scenario, controller: str, *, seed: int | None = None, sinks: Sequence =
     for s in sinks:
         s.finish(res)
     return res
+
+
+#: the loss-of-control limits (flight/envelope.py; the compiled loop's status_check uses the same numbers)
+_LOSS_ALPHA_RAD = _envelope.LOSS_ALPHA_DEG * D2R
+_LOSS_BETA_RAD = _envelope.LOSS_BETA_DEG * D2R
+_LOSS_RATE_RADPS = _envelope.LOSS_RATE_DPS * D2R
 
 
 def _finite(tr) -> bool:

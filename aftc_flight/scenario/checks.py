@@ -28,12 +28,15 @@ Errors (YF-22)
     * a ``stuck`` sensor fault overlapping another fault on the same sensor (the stuck reading would
       freeze or absorb it; sensor faults otherwise act in list order and may overlap).
 Errors (PEMFC, LFC): :func:`check_pemfc_lfc`.
-Warnings (YF-22)
-    * the trim alpha at the initial condition beyond the |α| ≲ 12° the aerodynamic data are valid for,
-      or a Mach number above 0.3 (the data have no compressibility);
+Warnings (YF-22), against the ``validity`` section of ``aircraft/wvu_yf22/yf22_data.json`` (α, β,
+airspeed, altitude, Mach: where the aerodynamic data are valid, with their sources)
+    * an initial airspeed or altitude outside the data's range, the trim alpha at the initial condition
+      beyond the data's alpha range, or a Mach number above the data's (no compressibility terms);
+      a run that flies outside them ends ``left_envelope`` (:mod:`aftc_flight.flight.envelope`);
     * an initial condition outside the trimmable envelope with ``trim: false``;
-    * commanded ``alpha_deg`` beyond 12° or ``beta_deg`` beyond 10° (with the trim alpha estimated),
-      commanded ``vt_mps`` outside the airspeeds the aircraft can hold level at the initial altitude.
+    * commanded ``alpha_deg`` or ``beta_deg`` beyond the data's range (with the trim alpha estimated),
+      commanded ``vt_mps`` outside the data's airspeeds or outside the airspeeds the aircraft can hold
+      level at the initial altitude.
 """
 
 from __future__ import annotations
@@ -288,48 +291,59 @@ def check_pemfc_lfc(scenario: Any) -> None:
 
 def yf22_warnings(scenario: Any) -> list[tuple[tuple, str]]:
     """``[(model path, message)]`` where a valid YF-22 scenario leaves the aircraft data's validity."""
-    from .envelope import (VALID_ALPHA_RAD, VALID_BETA_RAD, VALID_MACH, airframe_data, trim_estimate,
-                           trimmable_airspeeds)
+    from .envelope import airframe_data, trim_estimate, trimmable_airspeeds
 
+    data = airframe_data()
+    valid = data.validity
+    where = "(aircraft/wvu_yf22/yf22_data.json, validity)"
     out: list[tuple[tuple, str]] = []
     ini = scenario.initial
+    for key, value, unit in (("airspeed_mps", ini.airspeed_mps, "m/s"), ("altitude_m", ini.altitude_m, "m")):
+        lo, hi = valid[key]
+        if not lo <= value <= hi:
+            out.append((("initial", key), f"{value:g} {unit} is outside the {lo:g}-{hi:g} {unit} the aircraft's "
+                        f"aerodynamic data are valid for {where}: the run will end left_envelope"))
     est = trim_estimate(ini.airspeed_mps, ini.altitude_m)
     stab = scenario.limits.stabilator_rad
     if stab is None:
-        stab = math.radians(float(airframe_data().limit_deg["stabilator_left"]))
+        stab = math.radians(float(data.limit_deg["stabilator_left"]))
     v_lo, v_hi = trimmable_airspeeds(ini.altitude_m, stab)
     inside = not math.isnan(v_lo) and v_lo <= ini.airspeed_mps <= v_hi
+    a_lo, a_hi = valid["alpha_deg"]
     if not ini.trim and not inside:
         out.append((("initial", "airspeed_mps"),
                     f"{ini.airspeed_mps:g} m/s at {ini.altitude_m:g} m is outside the trimmable envelope "
                     f"(about {v_lo:.1f}-{v_hi:.1f} m/s): the aircraft cannot hold it (trim: false)"))
-    elif est.alpha_rad > VALID_ALPHA_RAD:
+    elif not a_lo <= math.degrees(est.alpha_rad) <= a_hi:
         out.append((("initial", "airspeed_mps"),
                     f"trimmed at {ini.airspeed_mps:g} m/s, {ini.altitude_m:g} m the aircraft flies at about "
-                    f"{math.degrees(est.alpha_rad):.1f} deg alpha, beyond the |alpha| <~ "
-                    f"{math.degrees(VALID_ALPHA_RAD):g} deg its aerodynamic data are valid for "
-                    "(aircraft/wvu_yf22/README.md)"))
-    if est.mach > VALID_MACH:
+                    f"{math.degrees(est.alpha_rad):.1f} deg alpha, beyond the {a_lo:g} to {a_hi:g} deg its "
+                    f"aerodynamic data are valid for {where}"))
+    if est.mach > data.valid_mach_max:
         out.append((("initial", "airspeed_mps"),
                     f"Mach {est.mach:.2f} at {ini.altitude_m:g} m: the aircraft's aerodynamic data have no Mach "
-                    f"effects (taken as valid below Mach {VALID_MACH:g})"))
+                    f"effects (taken as valid below Mach {data.valid_mach_max:g})"))
     t = _step_grid(float(scenario.duration_s), float(scenario.dt_s))
     trim_alpha_deg = math.degrees(min(est.alpha_rad, math.radians(20.0)))
-    for signal, limit, trim in (("alpha_deg", VALID_ALPHA_RAD, trim_alpha_deg),
-                                ("beta_deg", VALID_BETA_RAD, 0.0)):
+    for signal, trim in (("alpha_deg", trim_alpha_deg), ("beta_deg", 0.0)):
         if signal not in scenario.commands:
             continue
+        lo, hi = valid[signal]
         vals = np.asarray(scenario.command_values(signal, t, trim), dtype=float)
-        peak = float(np.max(np.abs(vals))) if vals.size else 0.0
-        if peak > math.degrees(limit) + 1e-9:
+        if vals.size and (vals.min() < lo - 1e-9 or vals.max() > hi + 1e-9):
             name = signal.split("_")[0]
             out.append((("commands", signal),
-                        f"commands |{name}| up to {peak:.3g} deg, beyond the |{name}| <~ {math.degrees(limit):g} "
-                        "deg the aircraft's aerodynamic data are valid for (aircraft/wvu_yf22/README.md)"))
-    if "vt_mps" in scenario.commands and not math.isnan(v_lo):
+                        f"commands {name} from {vals.min():.3g} to {vals.max():.3g} deg, beyond the {lo:g} to "
+                        f"{hi:g} deg the aircraft's aerodynamic data are valid for {where}"))
+    if "vt_mps" in scenario.commands:
         vals = np.asarray(scenario.command_values("vt_mps", t, ini.airspeed_mps), dtype=float)
         lo, hi = float(np.min(vals)), float(np.max(vals))
-        if lo < v_lo or hi > v_hi:
+        d_lo, d_hi = valid["airspeed_mps"]
+        if lo < d_lo or hi > d_hi:
+            out.append((("commands", "vt_mps"),
+                        f"commands airspeeds {lo:.3g}-{hi:.3g} m/s, beyond the {d_lo:g}-{d_hi:g} m/s the "
+                        f"aircraft's aerodynamic data are valid for {where}"))
+        elif not math.isnan(v_lo) and (lo < v_lo or hi > v_hi):
             out.append((("commands", "vt_mps"),
                         f"commands airspeeds {lo:.3g}-{hi:.3g} m/s; the aircraft holds level flight only at about "
                         f"{v_lo:.1f}-{v_hi:.1f} m/s at {ini.altitude_m:g} m"))

@@ -103,7 +103,8 @@ def test_stabilator_stop_narrows_the_envelope(tmp_path):
 def test_envelope_refused_only_with_trim(tmp_path):
     p = yf22(tmp_path, "initial: {airspeed_mps: 300, trim: false}\n")
     sc = load_scenario(p)  # an untrimmed start is flown: a warning, not an error
-    w, mach = scenario_warnings(p, sc)
+    data_range, w, mach = scenario_warnings(p, sc)
+    assert "outside the 20-98.5 m/s" in data_range.message and "left_envelope" in data_range.message
     assert "Mach 0.88" in mach.message
     assert w.severity == "warning" and w.key == "initial.airspeed_mps"
     assert str(w).startswith(f"{p}:4:") and ": initial.airspeed_mps: warning: " in str(w)
@@ -122,7 +123,8 @@ def test_runner_hook_trims_the_edge_the_estimate_leaves(tmp_path):
 
 def test_warnings_where_the_data_are_not_valid(tmp_path):
     slow = yf22(tmp_path, "initial: {airspeed_mps: 18}\n", name="slow.yaml")  # trims at about 14.7 deg alpha
-    (w,) = scenario_warnings(slow)
+    speed, w = scenario_warnings(slow)
+    assert "18 m/s is outside the 20-98.5 m/s" in speed.message and speed.line == 4
     assert "alpha" in w.message and "12 deg" in w.message and w.line == 4
     fast = yf22(tmp_path, "initial: {airspeed_mps: 150, altitude_m: 15000}\n", name="fast.yaml")
     assert any("Mach" in w.message for w in scenario_warnings(fast))
