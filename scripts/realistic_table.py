@@ -122,7 +122,8 @@ def main(argv: list[str] | None = None) -> int:
 
         def cell(c: str) -> str:
             r = rows[c]
-            return f"{r['rmse'].get(axis, math.nan):7.2f}" + ("" if r["status"] == "ok" else "*")
+            mark = {"ok": "", "left_envelope": "~"}.get(r["status"], "*")
+            return f"{r['rmse'].get(axis, math.nan):7.2f}" + mark
 
         v = {c: rows[c]["rmse"].get(axis, math.nan) for c in CONTROLLERS}
         ratio = _ratio(v["active-ftc"], v["ndi"])
@@ -139,7 +140,8 @@ def main(argv: list[str] | None = None) -> int:
         if v["indi"] < v["active-ftc"]:
             notes.append(f"{Path(p).stem}: INDI beats active FTC on {axis[:-4]} "
                          f"({v['indi']:.4f} < {v['active-ftc']:.4f} deg)")
-    print("* = lost control (RMSE up to the loss). Plain RMSE (4.31) in deg on the faulted axis "
+    print("* = lost control (RMSE up to the loss); ~ = left the aircraft data's envelope (flown to the end, "
+          "RMSE over the whole flight). Plain RMSE (4.31) in deg on the faulted axis "
           "(fault-free: worst axis); act/ndi = active FTC's RMSE over NDI's (<= 0.5: the active FTC at least "
           "halves NDI's error). "
           "pair a/n: the same ratio of the paired deviation RMSE (table below).")

@@ -7,9 +7,10 @@ Each family is one shipped scenario of ``scenarios/realistic/`` with its fault's
 else changes: same turbulence, noise, model error, commands, gains and thresholds, which are chosen
 once for the plant). Per size the table prints the plain RMSE (seed eq. 4.31, deg, against the
 command) on the faulted axis for active FTC / NDI / INDI, the active/NDI ratio (at most
-``0.5`` when the active FTC halves NDI's error), whether each controller stayed in control (``*`` = lost control, RMSE up to the loss),
-and the active FTC's detection delay. The last line of a family says from which size on the ratio
-stays at or below 0.5 ("halves NDI from"), or that it never does in the swept range.
+``0.5`` when the active FTC halves NDI's error), whether each controller stayed in control (``*`` =
+lost control, RMSE up to the loss; ``~`` = left the aircraft data's envelope, flown to the end), and
+the active FTC's detection delay from the fault's onset. The last line of a family says from which
+size on the ratio stays at or below 0.5 ("halves NDI from"), or that it never does in the swept range.
 
 Several seeds (``--seeds``) give the mean ratio and its spread (min..max) over the seeds instead of
 one flight. Deterministic: each run is seeded.
@@ -89,7 +90,8 @@ def main(argv: list[str] | None = None) -> int:
         res = dict(zip(jobs, ex.map(_one, jobs)))
 
     print(f"seeds {', '.join(map(str, seeds))}; plain RMSE (4.31) in deg on the faulted axis"
-          + (" (mean over seeds)" if len(seeds) > 1 else "") + "; * = lost control in at least one run")
+          + (" (mean over seeds)" if len(seeds) > 1 else "") + "; * = lost control in at least one run, "
+          "~ = left the aircraft data's envelope (flown to the end) in at least one")
     print(f"{'family':18s} {'size':>6s} {'active':>8s} {'ndi':>8s} {'indi':>8s} {'act/ndi':>8s} "
           f"{'range':>11s} {'detect':>7s}")
     for f in fams:
@@ -100,7 +102,9 @@ def main(argv: list[str] | None = None) -> int:
 
             def cell(c: str) -> str:
                 v = sum(r["rmse"] for r in rows[c]) / len(seeds)
-                return f"{v:7.2f}" + ("*" if any(r["status"] != "ok" for r in rows[c]) else " ")
+                lost = any(r["status"] not in ("ok", "left_envelope") for r in rows[c])
+                left = any(r["status"] == "left_envelope" for r in rows[c])
+                return f"{v:7.2f}" + ("*" if lost else "~" if left else " ")
 
             ratios = [a_["rmse"] / n["rmse"] for a_, n in zip(rows["active-ftc"], rows["ndi"])]
             mean_r = sum(ratios) / len(ratios)
