@@ -5,8 +5,9 @@
   take more than one value), one row per controller: the geometric mean, per cell, of the faulted-axis
   RMSE ratio to NDI on the same scenario and seed (flights where both ended ok; log colour scale, blue =
   better than NDI), and the loss-of-control rate (diverged or crashed over the runs that ended). A
-  numeric parameter with more than :data:`MAX_LEVELS` distinct values is cut into equal-width bins;
-  each cell prints its value and how many flights it holds.
+  numeric parameter with more than :data:`MAX_LEVELS` distinct values is cut into equal-width bins
+  (equal-ratio bins when it spans a decade or more and they share the flights more evenly, as for
+  log-uniform samples); each cell prints its value and how many flights it holds.
 - ``boxplots.png``: per group, one box per controller of the faulted-axis RMSE over the ok runs (log
   scale), with how many runs lost control written under each box; ``boxplots_<group>.png`` the same
   for a family, per level (or bin) of its first envelope parameter.
@@ -52,6 +53,11 @@ def _is_number(v: Any) -> bool:
     return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(float(v))
 
 
+def _tick(v: float) -> str:
+    """A bin edge as a short plain number: 2990, 581, 33.4, 0.25."""
+    return f"{v:.0f}" if abs(v) >= 100 else f"{v:.3g}"
+
+
 def _levels(values: Sequence[Any]) -> tuple[list[str], Any]:
     """Tick labels of a parameter's levels, and a function from a value to its level (None if absent)."""
     present = [v for v in values if v is not None]
@@ -59,7 +65,12 @@ def _levels(values: Sequence[Any]) -> tuple[list[str], Any]:
     if present and all(_is_number(v) for v in present) and len(distinct) > MAX_LEVELS:
         lo, hi = float(min(present)), float(max(present))
         edges = np.linspace(lo, hi, N_BINS + 1)
-        labels = [f"{edges[i]:.3g}–{edges[i + 1]:.3g}" for i in range(N_BINS)]
+        if lo > 0 and hi / lo >= 10.0:  # over a decade or more: bins of equal ratio where they share the
+            geo = np.geomspace(lo, hi, N_BINS + 1)  # flights more evenly (log-uniform samples)
+            xs = np.array(present, dtype=float)
+            if np.histogram(xs, geo)[0].max() < np.histogram(xs, edges)[0].max():
+                edges = geo
+        labels = [f"{_tick(edges[i])}–{_tick(edges[i + 1])}" for i in range(N_BINS)]
 
         def level(v: Any) -> int | None:
             if not _is_number(v):
@@ -130,8 +141,8 @@ def envelope_figure(runs: Sequence[Mapping[str, Any]], params: Sequence[str], ti
     fig_h = max(3.0, 1.0 + len(ctrls) * (ny * 0.5 + 1.3))
     fig, axes = plt.subplots(len(ctrls), ncols, figsize=(fig_w, fig_h), squeeze=False, constrained_layout=True)
     fig.suptitle(title + ("\nratio: geometric mean per cell over the flights where both ended ok (n; grey: none); "
-                          "loss of control: lost / runs ended" if has_ratio else
-                          "\nloss of control: lost / runs ended per cell"), fontsize=10)
+                          "loss of control: lost / runs ended (grey: no flight)" if has_ratio else
+                          "\nloss of control: lost / runs ended per cell (grey: no flight)"), fontsize=10)
     norm = LogNorm(vmin=0.1, vmax=10.0)
     for i, c in enumerate(ctrls):
         mine = [r for r in runs if r.get("controller") == c]
@@ -180,6 +191,7 @@ def envelope_figure(runs: Sequence[Mapping[str, Any]], params: Sequence[str], ti
         with np.errstate(invalid="ignore", divide="ignore"):
             rate = np.where(loc_n > 0, loc_k / np.maximum(loc_n, 1), np.nan)
         im2 = ax_loc.imshow(rate, origin="lower", aspect="auto", cmap="Reds", vmin=0.0, vmax=1.0)
+        ax_loc.set_facecolor("0.88")  # grey: no flight in that cell
         for iy in range(ny):
             for ix in range(nx):
                 if loc_n[iy, ix]:
@@ -269,7 +281,7 @@ def boxplot_figure(runs: Sequence[Mapping[str, Any]], title: str, by: Any = None
     ax.set_xticks(range(len(groups)))
     ax.set_xticklabels(labels, rotation=30 if slanted else 0, ha="right" if slanted else "center",
                        rotation_mode="anchor", fontsize=8)
-    ax.tick_params(axis="x", pad=6 + (4.2 * (2 * len(str(n_max)) + 1) if upright else 10))
+    ax.tick_params(axis="x", length=0, pad=6 + (4.2 * (2 * len(str(n_max)) + 1) if upright else 10))
     ax.set_xlim(-0.6, len(groups) - 0.4)
     units = {unit_of(n) for n in axis_names}
     unit = f" [{units.pop()}]" if len(units) == 1 and None not in units else ""

@@ -140,3 +140,16 @@ def test_plot_axes_name_their_units_and_colour_bars_are_labelled():
     assert {ax.get_ylabel() for ax in bars} == {"RMSE ratio indi / ndi (< 1: better)", "lost control / runs ended"}
     box = boxplot_figure(runs, "t").axes[0]
     assert box.get_ylabel().startswith("faulted-axis RMSE [deg]")
+
+
+def test_envelope_bins_share_the_flights_evenly():
+    import numpy as np
+
+    from aftc_flight.campaign.plots import N_BINS, _levels
+
+    rng = np.random.default_rng(0)
+    for xs, first in ((rng.uniform(0, 30, 600), "0.0"), (np.exp(rng.uniform(np.log(100), np.log(3000), 600)), "100")):
+        labels, level = _levels(list(xs))
+        counts = np.bincount([level(x) for x in xs], minlength=N_BINS)
+        assert len(labels) == N_BINS and labels[0].startswith(first) and counts.min() > 0.5 * counts.mean(), labels
+    assert _levels(["none", "light", "moderate", "light"])[0] == ["light", "moderate", "none"]
