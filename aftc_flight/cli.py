@@ -909,7 +909,7 @@ def _show_campaign(args: argparse.Namespace, out: Path) -> int:
     plots and envelopes redrawn from campaign.json (no simulation)."""
     from aftc_flight import campaign as cp
     from aftc_flight.campaign.plots import write_campaign_plots
-    from aftc_flight.campaign.stats import ENDED_STATUSES
+    from aftc_flight.campaign.stats import is_ended
 
     path = out / cp.CAMPAIGN_FILE
     try:
@@ -920,7 +920,7 @@ def _show_campaign(args: argparse.Namespace, out: Path) -> int:
     if not args.quiet:
         cp.print_campaign(doc)
     if args.plots:
-        done = [r for r in runs if r.get("status") in ENDED_STATUSES]
+        done = [r for r in runs if is_ended(r.get("status"))]
         written = write_campaign_plots(out, done, (doc.get("options") or {}).get("envelope"))
         if not args.quiet:
             print("plots: " + (", ".join(p.name for p in written) or "none (no run ended)"))

@@ -21,7 +21,7 @@ from typing import Any, Mapping, Sequence
 
 import numpy as np
 
-from .stats import BASELINE, ENDED_STATUSES, LOST_CONTROL, controller_order
+from .stats import BASELINE, LOST_CONTROL, controller_order, is_ended
 
 __all__ = ["MAX_LEVELS", "envelope_params", "envelope_figure", "boxplot_figure", "write_campaign_plots"]
 
@@ -152,7 +152,7 @@ def envelope_figure(runs: Sequence[Mapping[str, Any]], params: Sequence[str], ti
         for r in mine:
             p = r.get("params") or {}
             ix, iy = xl(p.get(px)), (yl(p.get(py)) if py else 0)
-            if ix is None or iy is None or r.get("status") not in ENDED_STATUSES:
+            if ix is None or iy is None or not is_ended(r.get("status")):
                 continue
             loc_n[iy, ix] += 1
             loc_k[iy, ix] += r.get("status") in LOST_CONTROL
@@ -256,7 +256,7 @@ def boxplot_figure(runs: Sequence[Mapping[str, Any]], title: str, by: Any = None
             ok = [float(r["faulted_axis_rmse"]) for r in rs if r.get("status") == "ok"
                   and _is_number(r.get("faulted_axis_rmse")) and r["faulted_axis_rmse"] > 0]
             axis_names.update(str(r["faulted_axis"]) for r in rs if r.get("faulted_axis"))
-            ended = [r for r in rs if r.get("status") in ENDED_STATUSES]
+            ended = [r for r in rs if is_ended(r.get("status"))]
             lost = sum(1 for r in ended if r.get("status") in LOST_CONTROL)
             x = g_i + (j - (len(ctrls) - 1) / 2) * width
             if ok:

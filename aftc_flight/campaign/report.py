@@ -15,7 +15,7 @@ from typing import Any, Mapping, TextIO
 
 from aftc_flight.runtime import STATUS_ERROR, STATUS_INTERRUPTED, STATUS_OK
 
-from .stats import STATUS_NOT_RUN
+from .stats import COUNTED_STATUSES, STATUS_NOT_RUN
 
 __all__ = ["campaign_tables", "print_campaign", "Progress", "PIPED_WIDTH"]
 
@@ -48,15 +48,20 @@ def campaign_tables(document: Mapping[str, Any]) -> list[Any]:
     aggs = document.get("aggregates") or []
     n_seeds = len(document.get("seeds") or [])
     runs = Table(title=f"campaign: {n_seeds} seed(s), status {document.get('status')}", title_justify="left")
-    for col in ("scenario", "controller", "ok/runs", "lost control", "error", "intr/not run", "faulted axis",
-                "RMSE mean", "detected", "delay mean s", "delay p95 s", "false alarms", "per h"):
-        runs.add_column(col, justify="left" if col in ("scenario", "controller", "faulted axis") else "right")
+    # statuses of a newer runner that this table has no column of: one more column, with their names
+    others = any(v for a in aggs for k, v in a["status_counts"].items() if k not in COUNTED_STATUSES)
+    for col in ("scenario", "controller", "ok/runs", "lost control", "error", *(("other",) if others else ()),
+                "intr/not run", "faulted axis", "RMSE mean", "detected", "delay mean s", "delay p95 s",
+                "false alarms", "per h"):
+        runs.add_column(col, justify="left" if col in ("scenario", "controller", "faulted axis", "other") else "right")
     for a in aggs:
         c, d, fa, r = a["status_counts"], a["detection"], a["false_alarms"], a.get("rates") or {}
         fx = a.get("faulted_axis") or {}
+        other = [escape(", ".join(f"{k} {v} ({_pct(r.get(f'{k}_rate'))})" for k, v in c.items()
+                                  if k not in COUNTED_STATUSES and v) or "—")] if others else []
         runs.add_row(escape(str(a["scenario"])), escape(str(a["controller"])), f"{c[STATUS_OK]} / {a['runs']}",
                      f"{a['diverged_or_crashed']} ({_pct(r.get('loss_of_control_rate'))})",
-                     f"{c[STATUS_ERROR]} ({_pct(r.get('error_rate'))})",
+                     f"{c[STATUS_ERROR]} ({_pct(r.get('error_rate'))})", *other,
                      f"{c[STATUS_INTERRUPTED]} / {c[STATUS_NOT_RUN]}",
                      escape(", ".join(fx.get("signals") or [])) or "—", _fmt((fx.get("rmse") or {}).get("mean")),
                      "—" if d["rate"] is None else f"{d['detected']}/{d['faults']} ({100 * d['rate']:.0f} %)",

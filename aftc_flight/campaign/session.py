@@ -25,7 +25,7 @@ from aftc_flight.runtime import STATUS_ERROR, STATUS_INTERRUPTED, STATUS_OK
 
 from . import CAMPAIGN_FILE, PARQUET_FILE, campaign_document
 from .runs import RunSpec, make_record
-from .stats import ENDED_STATUSES, STATUS_NOT_RUN
+from .stats import STATUS_NOT_RUN, is_ended
 from .store import RUNS_FILE, RunLog, read_runs
 
 __all__ = ["Plan", "Outcome", "fly_campaign", "MACHINE_FIELDS"]
@@ -86,7 +86,7 @@ def fly_campaign(plan: Plan, out_dir: Path, *, mode: str, workers: int = 1, sche
     machine: dict[int, dict[str, Any]] = {}
     for rec in read_runs(out_dir / RUNS_FILE):
         spec = by_key.get(str(rec.get("key")))
-        if spec is None or rec.get("status") not in ENDED_STATUSES:
+        if spec is None or not is_ended(rec.get("status")):
             continue
         machine[spec.index] = {k: rec.pop(k, None) for k in MACHINE_FIELDS}
         rec["index"] = spec.index
@@ -133,7 +133,7 @@ def fly_campaign(plan: Plan, out_dir: Path, *, mode: str, workers: int = 1, sche
                 idx = int(rec["index"])
                 spec = plan.specs[idx]
                 rec = _plain({**rec, "index": idx})
-                if rec.get("status") in ENDED_STATUSES and idx not in records:
+                if is_ended(rec.get("status")) and idx not in records:
                     log.append(rec)
                     info = {k: rec.pop(k, None) for k in MACHINE_FIELDS}
                     records[idx] = rec
@@ -184,7 +184,7 @@ def fly_campaign(plan: Plan, out_dir: Path, *, mode: str, workers: int = 1, sche
     written: list[Path] = []
     with holding():
         doc = write(status)
-        done = [r for r in doc["runs"] if r["status"] in ENDED_STATUSES]
+        done = [r for r in doc["runs"] if is_ended(r["status"])]
         written.append(write_parquet(out_dir / PARQUET_FILE, doc["runs"]))
         if plots and done:
             from .plots import write_campaign_plots
@@ -194,5 +194,5 @@ def fly_campaign(plan: Plan, out_dir: Path, *, mode: str, workers: int = 1, sche
             except Exception as exc:  # a plot must never lose the results
                 if on_note is not None:
                     on_note(f"aftc-flight: campaign: plots not written: {type(exc).__name__}: {exc}")
-    flown = sum(1 for r in doc["runs"] if r["status"] in ENDED_STATUSES) - reused
+    flown = sum(1 for r in doc["runs"] if is_ended(r["status"])) - reused
     return Outcome(status, doc, written, flown, reused, failure)

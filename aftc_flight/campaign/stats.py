@@ -31,13 +31,22 @@ from aftc_flight.runtime import STATUS_CRASHED, STATUS_DIVERGED, STATUS_ERROR, S
 #: status of a run that the campaign never started (stopped by Ctrl-C / SIGTERM first, or still missing)
 STATUS_NOT_RUN = "not_run"
 COUNTED_STATUSES = (STATUS_OK, STATUS_DIVERGED, STATUS_CRASHED, STATUS_ERROR, STATUS_INTERRUPTED, STATUS_NOT_RUN)
-#: statuses of a run that ended (the denominator of every rate)
+#: the statuses of a run that ended known here (the denominator of every rate); a status a runner
+#: returns that is not in this list (a newer runner's) also ended: see :func:`is_ended`
 ENDED_STATUSES = (STATUS_OK, STATUS_DIVERGED, STATUS_CRASHED, STATUS_ERROR)
+#: statuses of a run that did not end: never persisted, flown again by a resume
+NOT_ENDED = (STATUS_INTERRUPTED, STATUS_NOT_RUN)
 LOST_CONTROL = (STATUS_DIVERGED, STATUS_CRASHED)
+
+
+def is_ended(status: Any) -> bool:
+    """A run that ended: any status but interrupted or not_run (one unknown here included: it is counted
+    and stored under its own name, never dropped)."""
+    return isinstance(status, str) and bool(status) and status not in NOT_ENDED
 #: the controller every other one is compared with when it is in the campaign
 BASELINE = "ndi"
 
-__all__ = ["STATUS_NOT_RUN", "COUNTED_STATUSES", "BASELINE", "DEFINITIONS", "summary_stats", "fault_records",
+__all__ = ["STATUS_NOT_RUN", "COUNTED_STATUSES", "ENDED_STATUSES", "NOT_ENDED", "LOST_CONTROL", "is_ended", "BASELINE", "DEFINITIONS", "summary_stats", "fault_records",
            "fault_free_time_s", "faulted_axis", "faulted_axis_rmse", "status_rates", "aggregate_runs",
            "aggregate_campaign", "controller_order", "paired_comparison", "paired_comparisons", "ratio_stats"]
 
@@ -134,15 +143,18 @@ def faulted_axis_rmse(tracking_rmse: Mapping[str, Any], axis: str | None) -> tup
 
 def status_rates(runs: Sequence[Mapping[str, Any]]) -> dict[str, Any]:
     """Loss-of-control, diverged, crashed, error and ok rates over the runs that ended (``ended``)."""
-    ended = [r for r in runs if r.get("status") in ENDED_STATUSES]
+    ended = [r for r in runs if is_ended(r.get("status"))]
     n = len(ended)
 
     def rate(statuses: Sequence[str]) -> float | None:
         return sum(1 for r in ended if r.get("status") in statuses) / n if n else None
 
-    return {"ended": n, "loss_of_control_rate": rate(LOST_CONTROL), "diverged_rate": rate((STATUS_DIVERGED,)),
-            "crashed_rate": rate((STATUS_CRASHED,)), "error_rate": rate((STATUS_ERROR,)),
-            "ok_rate": rate((STATUS_OK,))}
+    out = {"ended": n, "loss_of_control_rate": rate(LOST_CONTROL), "diverged_rate": rate((STATUS_DIVERGED,)),
+           "crashed_rate": rate((STATUS_CRASHED,)), "error_rate": rate((STATUS_ERROR,)),
+           "ok_rate": rate((STATUS_OK,))}
+    for other in sorted({str(r.get("status")) for r in ended} - set(ENDED_STATUSES)):
+        out[f"{other}_rate"] = rate((other,))
+    return out
 
 
 def _with_rates(stats: dict[str, Any], rates: Mapping[str, Any]) -> dict[str, Any]:
@@ -153,7 +165,8 @@ def _with_rates(stats: dict[str, Any], rates: Mapping[str, Any]) -> dict[str, An
 
 def aggregate_runs(runs: Sequence[Mapping[str, Any]]) -> dict[str, Any]:
     """Aggregate the run records of one group × controller (see the module docstring for the rules)."""
-    counts = {s: sum(1 for r in runs if r.get("status") == s) for s in COUNTED_STATUSES}
+    others = sorted({str(r.get("status")) for r in runs if is_ended(r.get("status"))} - set(COUNTED_STATUSES))
+    counts = {s: sum(1 for r in runs if r.get("status") == s) for s in (*COUNTED_STATUSES, *others)}
     rates = status_rates(runs)
     ok = [r for r in runs if r.get("status") == STATUS_OK]
     signals: list[str] = []
@@ -230,7 +243,7 @@ def paired_comparison(runs: Sequence[Mapping[str, Any]], a: str, b: str) -> dict
     """Controller ``a`` against ``b`` over the flights (scenario, seed) both flew to an end."""
     by: dict[tuple[Any, Any], dict[str, Mapping[str, Any]]] = {}
     for r in runs:
-        if r.get("controller") in (a, b) and r.get("status") in ENDED_STATUSES:
+        if r.get("controller") in (a, b) and is_ended(r.get("status")):
             by.setdefault((r.get("scenario"), r.get("seed")), {})[r["controller"]] = r
     pairs = [(p[a], p[b]) for p in by.values() if a in p and b in p]
     ratios = []

@@ -6,6 +6,7 @@ metrics. What it does is chosen by words in the scenario's ``description``:
 
 ``diverge``  status ``diverged`` at t = duration/2;  ``raise``  raises RuntimeError at t = duration/2;
 ``slow``     sleeps 2 ms per step (to be interrupted by a signal in a test);
+``newstatus`` ends with status ``left_the_test_envelope``, one the campaign does not know (a newer runner's);
 ``compile``  compiles a new numba function before flying (as a first run compiles the kernels).
 """
 
@@ -61,6 +62,9 @@ def run(scenario, controller, *, seed, sinks=(), should_stop=lambda: False, prog
                 s.event(ev)
         if "diverge" in scenario.description and t >= scenario.duration_s / 2:
             status, status_t, message = STATUS_DIVERGED, t, "state left its envelope"
+            break
+        if "newstatus" in scenario.description and t >= scenario.duration_s / 2:
+            status, status_t, message = "left_the_test_envelope", t, "a status of a newer runner"
             break
         if progress is not None and k % 10 == 0:
             progress(t)

@@ -140,6 +140,25 @@ def test_diverged_and_failing_runs_are_counted_not_fatal(fake, make_scenario, tm
     assert "fake runner failure" in doc["runs"][2]["message"]
 
 
+def test_a_status_the_campaign_does_not_know_is_stored_and_counted(fake, make_scenario, tmp_path, capsys):
+    """A runner newer than the campaign code may return a status of its own: the run ended, so it is
+    persisted, counted under its name (with its rate) and never flown again by a resume."""
+    odd = make_scenario("newstatus", name="odd")
+    good = make_scenario("", name="good")
+    out = tmp_path / "o"
+    assert cli.main(["campaign", str(good), str(odd), "--seeds", "2", "--out", str(out)]) == 0
+    printed = capsys.readouterr().out
+    doc = _doc(out)
+    assert [r["status"] for r in doc["runs"]] == ["ok"] * 4 + ["left_the_test_envelope"] * 4
+    assert len((out / cp.RUNS_FILE).read_text().splitlines()) == 8
+    agg = next(a for a in doc["aggregates"] if a["scenario"] == "odd" and a["controller"] == "lqr")
+    assert agg["status_counts"]["left_the_test_envelope"] == 2 and agg["rates"]["left_the_test_envelope_rate"] == 1.0
+    assert agg["rates"]["ended"] == 2 and agg["rates"]["loss_of_control_rate"] == 0.0
+    assert "left_the_test_envelope 2 (100 %)" in printed
+    assert cli.main(["campaign", "--resume", str(out), "-q"]) == 0
+    assert _doc(out)["run_info"]["resumed_runs"] == 8
+
+
 @pytest.mark.parametrize("extra, words", [
     (["--seeds", "0"], "--seeds"),
     (["--seeds", "2", "--seed-list", "1"], "one of them"),
