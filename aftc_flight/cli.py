@@ -713,7 +713,7 @@ def cmd_campaign(args: argparse.Namespace, argv: Sequence[str]) -> int:
     """``aftc-flight campaign``: every scenario (or family member) × seed × controller, in this process or
     on a Dask cluster, persisted as each run ends, aggregated (:mod:`aftc_flight.campaign`)."""
     from aftc_flight import campaign as cp
-    from aftc_flight.campaign.execute import configured_scheduler, start_forkserver
+    from aftc_flight.campaign.execute import LocalClusterStart, configured_scheduler, start_forkserver
     from aftc_flight.campaign.session import fly_campaign
 
     if args.workers is not None and args.workers < 1:
@@ -725,18 +725,25 @@ def cmd_campaign(args: argparse.Namespace, argv: Sequence[str]) -> int:
     scheduler = args.scheduler or (configured_scheduler() if args.workers is None else None)
     workers = 1 if args.workers is None else args.workers
     mode = "scheduler" if scheduler else ("local" if workers > 1 else "process")
-    if mode == "local":  # the workers' imports and kernel loading happen there while the scenarios load here
+    cluster = None
+    if mode == "local":  # the workers' imports and kernels load, and the cluster starts, while the scenarios load
         start_forkserver(_campaign_warm_guess(args))
+        cluster = LocalClusterStart(workers)
     try:
-        plan, out_dir = _campaign_from_args(args)
-    except _RunnerMissing as exc:
-        print(str(exc), file=sys.stderr)
-        return EXIT_ABNORMAL
-    with StopFlag() as stop:
-        outcome = fly_campaign(plan, out_dir, mode=mode, workers=workers, scheduler=scheduler,
-                               should_stop=stop.is_set, holding=stop.holding, quiet=args.quiet,
-                               progress_interval_s=args.progress_interval, argv=argv, tool_version=_version(),
-                               plots=not args.no_plots, on_note=lambda text: print(text, file=sys.stderr))
+        try:
+            plan, out_dir = _campaign_from_args(args)
+        except _RunnerMissing as exc:
+            print(str(exc), file=sys.stderr)
+            return EXIT_ABNORMAL
+        with StopFlag() as stop:
+            outcome = fly_campaign(plan, out_dir, mode=mode, workers=workers, scheduler=scheduler,
+                                   should_stop=stop.is_set, holding=stop.holding, quiet=args.quiet,
+                                   progress_interval_s=args.progress_interval, argv=argv, tool_version=_version(),
+                                   plots=not args.no_plots, on_note=lambda text: print(text, file=sys.stderr),
+                                   cluster=cluster)
+    finally:
+        if cluster is not None:  # bad input, or a runner missing: no worker stays behind
+            cluster.close()
     if outcome.failure:
         _err(args.quiet, outcome.failure)
     doc = outcome.document

@@ -14,8 +14,10 @@
   the task it flies and its death blames no other). A batch of several runs that ends so is split into
   single runs; a single run that ends so is recorded ``error`` with the reason.
 - :func:`local_cluster`: a ``LocalCluster`` of ``n`` worker processes, one thread each, forked from a
-  forkserver that has imported the plant runners once (:func:`start_forkserver`); each worker watches
-  this process and exits when it is gone, so no worker outlives a killed campaign.
+  forkserver that has imported the plant runners once and flown two steps of each controller
+  (:func:`start_forkserver`); each worker watches this process and exits when it is gone, so no worker
+  outlives a killed campaign. :class:`LocalClusterStart` starts one in a background thread while the
+  scenarios load.
 - :func:`connect`: a client to ``--scheduler ADDRESS``, or to the address in Dask's configuration
   (``scheduler-address``, e.g. ``DASK_SCHEDULER_ADDRESS``).
 """
@@ -35,7 +37,7 @@ from aftc_flight.runtime import STATUS_ERROR
 
 from .runs import RunSpec, make_record, run_batch, run_one
 
-__all__ = ["run_in_process", "run_on_cluster", "local_cluster", "connect", "configured_scheduler",
+__all__ = ["run_in_process", "run_on_cluster", "local_cluster", "LocalClusterStart", "connect", "configured_scheduler",
            "start_forkserver", "ClusterError", "PRELOAD_MODULES"]
 
 #: modules the forkserver imports once, so forked workers start with them loaded
@@ -144,8 +146,12 @@ def local_cluster(n_workers: int) -> Iterator[Any]:
                           # one task at a time on a worker: a worker's death blames only the run it flew
                           "distributed.scheduler.worker-saturation": 1.0,
                           "distributed.worker.daemon": True,
-                          # no statistical profiler sampling the run's stack every 10 ms (nobody looks)
+                          # the processes share the cores with the runs: no statistical profiler sampling
+                          # the run's stack every 10 ms, no host monitor every 0.5 s, no event-loop health
+                          # check every 20 ms (nobody looks at a dashboard here)
                           "distributed.worker.profile.enabled": False,
+                          "distributed.admin.system-monitor.interval": "30s",
+                          "distributed.admin.tick.interval": "1s",
                           "distributed.admin.tick.limit": "1h"}):
         from distributed import Client, LocalCluster, WorkerPlugin
 
@@ -153,7 +159,8 @@ def local_cluster(n_workers: int) -> Iterator[Any]:
         try:
             cluster = LocalCluster(n_workers=n_workers, threads_per_worker=1, processes=True,
                                    dashboard_address="127.0.0.1:0", scheduler_kwargs={"dashboard": False},
-                                   silence_logs=logging.CRITICAL, host="127.0.0.1")
+                                   silence_logs=logging.CRITICAL, host="127.0.0.1",
+                                   memory_limit=0)  # no memory manager polling each worker 10 times a second
         except Exception as exc:
             raise ClusterError(f"could not start {n_workers} local workers: {type(exc).__name__}: {exc}") from None
         try:
@@ -167,6 +174,54 @@ def local_cluster(n_workers: int) -> Iterator[Any]:
         finally:
             with contextlib.suppress(Exception):
                 cluster.close(timeout=10)
+
+
+class LocalClusterStart:
+    """:func:`local_cluster` started in a background thread, so that the scheduler and the workers come
+    up while this process still loads and validates the scenarios; :meth:`client` waits for it.
+    :meth:`close` (also at the end of :meth:`client`) shuts it down; call it when the campaign ends
+    before flying (bad input)."""
+
+    def __init__(self, n_workers: int) -> None:
+        self.n_workers = n_workers
+        self._cm: Any = None
+        self._client: Any = None
+        self._error: BaseException | None = None
+        self._done = threading.Event()
+        self._lock = threading.Lock()
+        threading.Thread(target=self._start, name="aftc-campaign-cluster-start", daemon=True).start()
+
+    def _start(self) -> None:
+        try:
+            cm = local_cluster(self.n_workers)
+            self._client = cm.__enter__()
+            self._cm = cm
+        except BaseException as exc:  # reported by client()
+            self._error = exc
+        finally:
+            self._done.set()
+
+    @contextlib.contextmanager
+    def client(self) -> Iterator[Any]:
+        """The cluster's client once it is up (:class:`ClusterError` if it could not start)."""
+        self._done.wait()
+        try:
+            if self._error is not None:
+                if isinstance(self._error, ClusterError):
+                    raise self._error
+                raise ClusterError(f"could not start {self.n_workers} local workers: "
+                                   f"{type(self._error).__name__}: {self._error}")
+            yield self._client
+        finally:
+            self.close()
+
+    def close(self) -> None:
+        self._done.wait()
+        with self._lock:
+            cm, self._cm = self._cm, None
+        if cm is not None:
+            with contextlib.suppress(Exception):
+                cm.__exit__(None, None, None)
 
 
 def configured_scheduler() -> str | None:
@@ -268,8 +323,8 @@ def run_on_cluster(specs: Sequence[RunSpec], client: Any, on_result: Callable[[d
             while pending and len(futures) < cap:
                 submit()
             ready = ac.next_batch(block=False) if ac.has_ready() else []
-            if not ready:
-                time.sleep(0.01)
+            if not ready:  # the scheduler holds the next tasks: a worker never waits for this loop
+                time.sleep(0.04)
                 continue
             for fut in ready:
                 batch = futures.pop(fut, None)

@@ -4,7 +4,7 @@
 directory. Runs already in ``DIR/runs.jsonl`` (a resumed campaign) are kept as they are; the others are
 flown in this process, on a local cluster or on an existing one (:mod:`.execute`). Each finished run is
 appended to the log at once; ``campaign.json`` is rewritten every ``write_every_s`` seconds (or, when
-building it takes longer than a twentieth of that, twenty times as long as it took: the aggregates of a
+building it takes longer than a fiftieth of that, fifty times as long as it took: the aggregates of a
 large campaign must not take the CPU the runs need) and at the end, when ``campaign.parquet`` and the
 plots are written too. A record is stored as its JSON text reads back, so a resumed campaign and an
 uninterrupted one hold identical records.
@@ -69,12 +69,13 @@ def fly_campaign(plan: Plan, out_dir: Path, *, mode: str, workers: int = 1, sche
                  should_stop: Callable[[], bool], holding: Callable[[], Any], quiet: bool = False,
                  progress_interval_s: float = 5.0, argv: Sequence[str] = (), tool_version: str = "unknown",
                  write_every_s: float = 2.0, plots: bool = True,
-                 on_note: Callable[[str], None] | None = None) -> Outcome:
+                 on_note: Callable[[str], None] | None = None, cluster: Any = None) -> Outcome:
     """Fly the runs of ``plan`` missing from ``out_dir/runs.jsonl`` and write the results.
 
     ``mode``: ``"process"`` (here), ``"local"`` (a LocalCluster of ``workers`` processes) or
     ``"scheduler"`` (the cluster at ``scheduler``). ``holding()``: a context manager during which a
-    signal only sets the stop flag (no half-written file).
+    signal only sets the stop flag (no half-written file). ``cluster``: for ``"local"``, a
+    :class:`~aftc_flight.campaign.execute.LocalClusterStart` already on its way up (closed here).
     """
     from .execute import ClusterError, connect, local_cluster, run_in_process, run_on_cluster
     from .parquet import write_parquet
@@ -105,6 +106,7 @@ def fly_campaign(plan: Plan, out_dir: Path, *, mode: str, workers: int = 1, sche
         "out_dir": str(out_dir), "argv": list(argv), "python": platform.python_version(),
         "mode": mode, "workers": workers if mode != "scheduler" else None, "scheduler": scheduler,
         "sessions": sessions, "resumed_runs": reused,
+        "cluster_wait_s": None,  # from the session's start until the cluster's client was there
         "wall_time_s": {"total": None, "runs": [machine.get(s.index, {}).get("wall_time_s") for s in plan.specs],
                         "runner": [machine.get(s.index, {}).get("runner_s") for s in plan.specs]},
     }
@@ -149,7 +151,7 @@ def fly_campaign(plan: Plan, out_dir: Path, *, mode: str, workers: int = 1, sche
                 if now > next_write[0]:
                     write("running")
                     done = time.perf_counter()
-                    next_write[0] = done + max(write_every_s, 20.0 * (done - now))
+                    next_write[0] = done + max(write_every_s, 50.0 * (done - now))
 
         with holding():
             write("running")
@@ -158,10 +160,12 @@ def fly_campaign(plan: Plan, out_dir: Path, *, mode: str, workers: int = 1, sche
                 if mode == "process":
                     run_in_process(todo, on_result, should_stop)
                 elif mode == "local":
-                    with local_cluster(workers) as client:
+                    with (cluster.client() if cluster is not None else local_cluster(workers)) as client:
+                        run_info["cluster_wait_s"] = round(time.perf_counter() - t0, 3)
                         run_on_cluster(todo, client, on_result, should_stop, on_note=progress.write)
                 else:
                     with connect(str(scheduler)) as client:
+                        run_info["cluster_wait_s"] = round(time.perf_counter() - t0, 3)
                         run_on_cluster(todo, client, on_result, should_stop, on_note=progress.write)
         except KeyboardInterrupt:
             pass
@@ -170,6 +174,8 @@ def fly_campaign(plan: Plan, out_dir: Path, *, mode: str, workers: int = 1, sche
         except Exception as exc:  # e.g. the scheduler went away: keep what came back, say what happened
             failure = f"aftc-flight: campaign: {type(exc).__name__}: {exc}"
         finally:
+            if cluster is not None:  # not flown (nothing to do, or stopped): shut it down all the same
+                cluster.close()
             progress.close()
     # interrupted runs were never persisted: a resume flies them again
     statuses = [r["status"] for r in runs()]

@@ -225,3 +225,34 @@ def test_a_run_that_kills_its_worker_twice_is_an_error(tmp_path):
         r = status[(True, s)]
         assert r["status"] == "error" and "killed its worker twice" in r["message"]
     assert doc["aggregates"][1]["rates"]["error_rate"] == 1.0
+
+
+def test_bad_input_with_local_workers_is_one_line_and_leaves_no_process(tmp_path):
+    """The local cluster starts while the scenarios load; a bad file still exits 2 with one line, and the
+    cluster it had started goes with it."""
+    proc = subprocess.Popen([sys.executable, "-m", "aftc_flight.cli", "campaign", str(LFC / "attack_step.yaml"),
+                             str(tmp_path / "missing.yaml"), "--workers", "2", "--out", str(tmp_path / "c")],
+                            env=ENV, cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    seen: dict[int, psutil.Process] = {}
+    try:
+        while proc.poll() is None:
+            try:
+                for p in psutil.Process(proc.pid).children(recursive=True):
+                    seen.setdefault(p.pid, p)
+            except psutil.NoSuchProcess:
+                pass
+            time.sleep(0.02)
+        out, err = proc.communicate(timeout=60)
+        assert proc.returncode == 2, err
+        assert err.strip().splitlines() == [f"{tmp_path / 'missing.yaml'}:1:1: file not found"]
+        assert not (tmp_path / "c" / cp.CAMPAIGN_FILE).exists()
+        assert len(seen) >= 2  # the forkserver (and its workers) and multiprocessing's resource tracker
+        _wait(lambda: not [p for p in seen.values() if p.is_running() and p.status() != psutil.STATUS_ZOMBIE], 20,
+              "the cluster's processes to exit")
+    finally:
+        _kill_tree(proc)
+        for p in seen.values():
+            try:
+                p.kill()
+            except psutil.NoSuchProcess:
+                pass
