@@ -133,6 +133,7 @@ def fly(case: str, workers: int, tmp: Path, gate: dict) -> dict:
            "runs_per_s_command": n / cmd_wall, "machine_cores_busy": round(cores, 2),
            "wall_per_run_s": session * workers / n, "runner_per_run_s": statistics.fmean(runner),
            "runner_median_s": statistics.median(runner),
+           "cluster_wait_s": doc["run_info"].get("cluster_wait_s"),
            "engines": sorted({str(r.get("engine")) for r in doc["runs"]})}
     print(f"  {n} flights, status {doc['status']}: session {session:.2f} s ({rec['runs_per_s']:.2f} runs/s), "
           f"command {cmd_wall:.2f} s; machine busy {cores:.2f} cores; runner mean "
@@ -189,17 +190,18 @@ def main() -> int:
                     results.append(fly(case, w, Path(tmp), gate))
     print()
     print(f"{'campaign':<14}{'flights':>8}{'workers':>8}{'load 1m':>8}{'others':>7}{'busy cores':>11}{'session s':>10}"
-          f"{'runs/s':>8}{'command s':>10}{'wall/run ms':>12}{'runner ms':>10}{'overhead ms':>12}")
+          f"{'cluster s':>10}{'runs/s':>8}{'command s':>10}{'wall/run ms':>12}{'runner ms':>10}{'overhead ms':>12}")
     for r in results:
         over = r["wall_per_run_s"] - loop["loop_s"]
         r["overhead_per_run_s"] = over
         print(f"{r['case']:<14}{r['flights']:>8}{r['workers']:>8}{r['load_before'][0]:>8.2f}{r['others_cores_before']:>7.2f}"
-              f"{r['machine_cores_busy']:>11.2f}{r['session_wall_s']:>10.2f}{r['runs_per_s']:>8.2f}"
+              f"{r['machine_cores_busy']:>11.2f}{r['session_wall_s']:>10.2f}"
+              f"{(r['cluster_wait_s'] if r['cluster_wait_s'] is not None else float('nan')):>10.2f}{r['runs_per_s']:>8.2f}"
               f"{r['command_wall_s']:>10.2f}{r['wall_per_run_s'] * 1e3:>12.1f}{r['runner_per_run_s'] * 1e3:>10.1f}"
               f"{over * 1e3:>12.1f}")
     print(f"(others: cores other processes kept busy just before; busy cores: the whole machine during the "
-          f"measurement; overhead = wall per run and worker - loop {loop['loop_s'] * 1e3:.1f} ms; wall per run = "
-          f"session wall x workers / flights)")
+          f"measurement; cluster s: the session's wait for its cluster (run_info.cluster_wait_s); overhead = wall "
+          f"per run and worker - loop {loop['loop_s'] * 1e3:.1f} ms; wall per run = session wall x workers / flights)")
     summary = []
     for case in cases:
         one = [r for r in results if r["case"] == case and r["workers"] == 1]
@@ -215,6 +217,14 @@ def main() -> int:
                   f"over the whole command {ratio_cmd:.2f}x; 1-minute load before {a['load_before'][0]:.2f} / "
                   f"{b['load_before'][0]:.2f}, other processes {a['others_cores_before']:.2f} / "
                   f"{b['others_cores_before']:.2f} cores" + ("" if a["quiet"] and b["quiet"] else " (NOT quiet)"))
+    for case in cases:
+        mine = [x for x in summary if x["case"] == case]
+        if len(mine) > 1:
+            med = statistics.median(x["ratio"] for x in mine)
+            each = ", ".join(f"{x['ratio']:.2f}" for x in mine)
+            verdict = "met" if med >= CASES[case]["target"] else "NOT met"
+            print(f"{case}: median ratio over {len(mine)} repeats {med:.2f}x (each: {each}; "
+                  f"target >= {CASES[case]['target']}x: {verdict})")
     if args.json:
         Path(args.json).write_text(json.dumps({"loop": loop, "runs": results, "ratios": summary}, indent=2) + "\n",
                                    encoding="utf-8")
