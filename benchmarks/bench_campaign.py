@@ -7,6 +7,8 @@ worker processes, through the command line in a subprocess, with ``-q --no-plots
 
 - ``realistic-96``: the twelve 40 s realistic scenarios (``scenarios/realistic/*.yaml`` but the 120 s
   fault-free one) x seeds 0-1 x the four YF-22 controllers: 96 flights (target: ratio >= 1.7);
+- ``family-168``: the family ``scenarios/families/rudder_hardover_grid.yaml`` (42 realistic 40 s
+  members) x the four controllers, seed 0: 168 flights (target: ratio >= 1.7);
 - ``readme``: the README's example, ``scenarios/realistic/*.yaml --seeds 10 --controllers indi,active-ftc``:
   260 flights (target: ratio >= 1.5).
 
@@ -15,7 +17,8 @@ starting the cluster, flying, collecting and storing every run, stopping the clu
 whole wall time (Python start, loading and validating the scenarios, the Parquet file) is printed too.
 Per run: the wall time per run and worker (session wall x workers / flights), the runner's own time
 (``runner.run``: set-up, loop, metrics) and the loop alone (a full flight's runner time minus that of a
-one-step flight of the same scenario, measured here in-process); overhead = wall per run - loop.
+one-step flight of the same scenario, measured here in-process); machinery = wall per run - runner per
+run, overhead = wall per run - loop.
 
 The machine is shared: before each measurement the load averages are printed; before the first, while
 the 1-minute load is above ``--max-load`` (0.7), the script waits 60 s; before each, while other
@@ -50,6 +53,8 @@ FORTY = [p for p in REALISTIC if not p.endswith("fault_free_120s.yaml")]
 CASES = {
     "realistic-96": {"args": [*FORTY, "--seeds", "2"], "target": 1.7,
                      "what": "12 realistic 40 s scenarios x 2 seeds x 4 controllers"},
+    "family-168": {"args": [str(ROOT / "scenarios" / "families" / "rudder_hardover_grid.yaml"), "--seeds", "1"],
+                   "target": 1.7, "what": "the rudder-hardover-grid family: 42 realistic 40 s members x 4 controllers"},
     "readme": {"args": [*REALISTIC, "--seeds", "10", "--controllers", "indi,active-ftc"], "target": 1.5,
                "what": "README example: scenarios/realistic/*.yaml --seeds 10 --controllers indi,active-ftc"},
 }
@@ -190,7 +195,8 @@ def main() -> int:
                     results.append(fly(case, w, Path(tmp), gate))
     print()
     print(f"{'campaign':<14}{'flights':>8}{'workers':>8}{'load 1m':>8}{'others':>7}{'busy cores':>11}{'session s':>10}"
-          f"{'cluster s':>10}{'runs/s':>8}{'command s':>10}{'wall/run ms':>12}{'runner ms':>10}{'overhead ms':>12}")
+          f"{'cluster s':>10}{'runs/s':>8}{'command s':>10}{'wall/run ms':>12}{'runner ms':>10}{'machinery ms':>13}"
+          f"{'overhead ms':>12}")
     for r in results:
         over = r["wall_per_run_s"] - loop["loop_s"]
         r["overhead_per_run_s"] = over
@@ -198,10 +204,12 @@ def main() -> int:
               f"{r['machine_cores_busy']:>11.2f}{r['session_wall_s']:>10.2f}"
               f"{(r['cluster_wait_s'] if r['cluster_wait_s'] is not None else float('nan')):>10.2f}{r['runs_per_s']:>8.2f}"
               f"{r['command_wall_s']:>10.2f}{r['wall_per_run_s'] * 1e3:>12.1f}{r['runner_per_run_s'] * 1e3:>10.1f}"
-              f"{over * 1e3:>12.1f}")
+              f"{(r['wall_per_run_s'] - r['runner_per_run_s']) * 1e3:>13.1f}{over * 1e3:>12.1f}")
     print(f"(others: cores other processes kept busy just before; busy cores: the whole machine during the "
-          f"measurement; cluster s: the session's wait for its cluster (run_info.cluster_wait_s); overhead = wall "
-          f"per run and worker - loop {loop['loop_s'] * 1e3:.1f} ms; wall per run = session wall x workers / flights)")
+          f"measurement; cluster s: the session's wait for its cluster (run_info.cluster_wait_s); machinery = wall "
+          f"per run and worker - runner per run (cluster, scheduling, records, log); overhead = wall per run and "
+          f"worker - loop {loop['loop_s'] * 1e3:.1f} ms (machinery + the runner's set-up and metrics); wall per run "
+          f"= session wall x workers / flights)")
     summary = []
     for case in cases:
         one = [r for r in results if r["case"] == case and r["workers"] == 1]
